@@ -1,0 +1,1 @@
+"""Baselines: the paper's controller as a reference policy, evaluation, residual RL agents."""

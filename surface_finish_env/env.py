@@ -1,0 +1,463 @@
+"""``SurfaceFinish-v0``: a UR arm polishing a blade along a path at constant speed and force."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pinocchio as pin
+from gymnasium import spaces
+
+from planners.inverse_kinematics import solve_tcp_ik
+from planners.robot import ROBOT_URDFS, RobotModel, ToolSpec, load_robot
+from surface_finish_env import mjcf
+from surface_finish_env.force_sensing import SecondOrderLowPass, compensated_normal_force
+from surface_finish_env.task import FinishingTask, spline_task
+from surface_finish_env.tool_friction import tool_friction
+from surface_finish_env.workpiece import Workpiece
+
+OBSERVATION_LAYOUT = (
+    ("joint_position_rad", 6),
+    ("joint_velocity_rad_s", 6),
+    ("position_error_path_m", 3),  # pad tip - P̄(s̄_c), in the path frame (tangent, side, normal)
+    ("tool_axis_error_path", 3),  # z_tool x z_desired (sin of the angle, axis), path frame
+    ("normal_force_N", 1),  # measured: compensated, filtered F/T reading along the tool axis
+    ("normal_force_error_N", 1),  # measured - target
+    ("path_speed_mps", 1),  # pad tip velocity along the path tangent
+    ("progress", 1),  # s̄_c / s̄_end in [0, 1]
+    ("previous_action", 6),
+)
+"""Names and sizes of the observation's blocks, in order."""
+
+OBSERVATION_SLICES = {}
+_start = 0
+for _name, _size in OBSERVATION_LAYOUT:
+    OBSERVATION_SLICES[_name] = slice(_start, _start + _size)
+    _start += _size
+OBSERVATION_SIZE = _start
+del _start, _name, _size
+
+REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness")
+TERMINATION_REASONS = (
+    "path_completed", "excessive_force", "lost_contact", "joint_limit", "unstable_simulation",
+)
+
+
+class SurfaceFinishEnv(gym.Env):
+    """A UR10 (or UR5) with a spinning compliant pad follows a path over a curved blade.
+
+    The tool must move along the task's path ``P̄(s̄)`` at the path's constant speed ``v_d``
+    while pressing with ``force_target_N`` along the tool axis, which should stay on the
+    surface normal. The robot takes joint-velocity commands, tracked by velocity servos with
+    the URDF effort limits (a UR joint controller), at ``control_rate_hz``.
+
+    ## Action space
+    ``Box(-1, 1, (6,), float32)``: joint velocity commands normalized by the URDF velocity
+    limits, ``qd_cmd = action * velocity_limits`` [rad/s]. Out-of-range actions are clipped;
+    NaN or infinite actions raise ``ValueError``.
+
+    ## Observation space
+    ``Box(-inf, inf, (28,), float32)``, the blocks of ``OBSERVATION_LAYOUT`` in order: joint
+    positions [rad] and velocities [rad/s]; the pad tip's position error to its projection on
+    the path, in the path frame (x along the tangent, z along the desired tool axis, i.e. into
+    the surface, y = z × x) [m]; the tool-axis error ``z_tool × z_desired`` in the path frame;
+    the measured normal force (gravity-compensated F/T sensor along the tool axis, with the
+    configured noise and bias, 2nd-order low-pass at ``force_filter_hz``) [N] and its error to
+    the target [N]; the pad tip's speed along the path [m/s]; progress ``s̄_c / s̄_end``; the
+    previous action. ``OBSERVATION_SLICES`` maps block names to slices.
+
+    ## Rewards
+    ``reward = sum of info["reward_<term>"]`` for the terms of ``REWARD_TERMS``, each
+    ``-weight * min(x^2, 10)`` with x a normalized error: force (true contact normal force -
+    target) / target; path: position error / ``path_error_scale_m``; speed: (path speed - v_d)
+    / v_d; alignment: tool-axis angle to the true surface normal / ``alignment_scale_rad``;
+    smoothness: |action - previous action|.
+
+    ## Starting state
+    At rest at ``task.q_start`` (the TCP on the path start, pad just touching the nominal
+    surface), lifted by ``start_offset_m`` along the surface normal. With registration error
+    the real blade is displaced by a translation and rotation drawn uniformly from
+    ``[-registration_translation_m, +]`` and ``[-registration_rotation_rad, +]`` per axis at
+    reset; if the pad would then start inside the blade it is lifted clear.
+
+    ## Episode end
+    Terminated with ``info["termination_reason"]``: ``path_completed`` (success,
+    ``info["is_success"]``), ``excessive_force`` (contact force above ``max_force_N``),
+    ``lost_contact`` (no contact for ``max_off_contact_s``), ``joint_limit``,
+    ``unstable_simulation`` (NaN state or a MuJoCo warning). Truncated after
+    ``time_limit_s`` (default: 1.5 × the path duration + 3 s).
+
+    ## Arguments
+    See ``__init__``. ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data,
+    ``.dt`` the control period, ``.robot`` the Pinocchio model, ``.task`` the task.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 125}
+
+    def __init__(
+        self,
+        robot: str = "ur10",
+        task: FinishingTask | None = None,
+        path_speed_mps: float = 0.1,  # [m/s] speed of the default spline task
+        control_rate_hz: float = 125.0,  # UR CB3 controller rate
+        physics_timestep_s: float = 0.001,  # [s]; control period must be a multiple
+        force_target_N: float = 10.0,
+        max_force_N: float = 50.0,
+        max_off_contact_s: float = 3.0,
+        time_limit_s: float | None = None,
+        start_offset_m: float = 0.0,  # lift of the start pose along the surface normal [m]
+        registration_translation_m: float | tuple[float, float, float] = 0.0,
+        registration_rotation_rad: float | tuple[float, float, float] = 0.0,
+        force_noise_std_N: float = 0.0,  # white noise on the sensor, per physics step
+        force_bias_N: float = 0.0,  # sensor bias drawn in [-force_bias_N, force_bias_N]
+        force_filter_hz: float = 70.0,
+        contact: mjcf.ContactParameters | None = None,
+        tool: ToolSpec | None = None,
+        force_weight: float = 1.0,
+        path_weight: float = 1.0,
+        speed_weight: float = 0.5,
+        alignment_weight: float = 0.5,
+        smoothness_weight: float = 0.1,
+        path_error_scale_m: float = 0.002,
+        alignment_scale_rad: float = 0.05,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        if robot not in ROBOT_URDFS:
+            raise ValueError(f"unknown robot {robot!r}; valid robots: {sorted(ROBOT_URDFS)}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode {render_mode!r} is not supported; valid: "
+                f"{[None, *self.metadata['render_modes']]}"
+            )
+        frame_skip = control_rate_hz and round(1.0 / (control_rate_hz * physics_timestep_s))
+        if not (control_rate_hz > 0 and physics_timestep_s > 0 and frame_skip >= 1 and abs(
+                frame_skip * physics_timestep_s * control_rate_hz - 1.0) < 1e-9):
+            raise ValueError(
+                f"control period 1/{control_rate_hz} Hz must be a whole multiple of the physics "
+                f"timestep {physics_timestep_s} s"
+            )
+        _check_positive(force_target_N=force_target_N, max_force_N=max_force_N,
+                        max_off_contact_s=max_off_contact_s, path_speed_mps=path_speed_mps,
+                        path_error_scale_m=path_error_scale_m,
+                        alignment_scale_rad=alignment_scale_rad)
+        _check_nonnegative(start_offset_m=start_offset_m, force_noise_std_N=force_noise_std_N,
+                           force_bias_N=force_bias_N, force_weight=force_weight,
+                           path_weight=path_weight, speed_weight=speed_weight,
+                           alignment_weight=alignment_weight,
+                           smoothness_weight=smoothness_weight)
+        self.registration_translation_m = _per_axis(
+            "registration_translation_m", registration_translation_m)
+        self.registration_rotation_rad = _per_axis(
+            "registration_rotation_rad", registration_rotation_rad)
+
+        self.robot: RobotModel = load_robot(robot, tool)
+        self.task = spline_task(self.robot, path_speed_mps) if task is None else task
+        self.robot.check_configuration(self.task.q_start, "task.q_start")
+        self.frame_skip = int(frame_skip)
+        self.model = mjcf.build_model(self.robot, self.task.workpiece, physics_timestep_s, contact,
+                                      mjcf.servo_gains(self.robot, self.task.q_start))
+        self.data = mujoco.MjData(self.model)
+        self.contact = contact or mjcf.ContactParameters()
+        self.force_target_N = float(force_target_N)
+        self.max_force_N = float(max_force_N)
+        self.max_off_contact_s = float(max_off_contact_s)
+        self.time_limit_s = (1.5 * self.task.path.duration_s + 3.0 if time_limit_s is None
+                             else float(time_limit_s))
+        self.start_offset_m = float(start_offset_m)
+        self.force_noise_std_N = float(force_noise_std_N)
+        self.force_bias_range_N = float(force_bias_N)
+        self.weights = {"force": force_weight, "path": path_weight, "speed": speed_weight,
+                        "alignment": alignment_weight, "smoothness": smoothness_weight}
+        self.path_error_scale_m = float(path_error_scale_m)
+        self.alignment_scale_rad = float(alignment_scale_rad)
+        self.render_mode = render_mode
+        self._width, self._height = int(width), int(height)
+        self._renderer: mujoco.Renderer | None = None
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBSERVATION_SIZE,),
+                                            dtype=np.float32)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+
+        m = self.model
+        self._velocity_limits = self.robot.velocity_limits.copy()
+        self._tool_mass_kg = self.robot.tool.total_mass_kg
+        self._site_sensor = m.site(mjcf.SENSOR_SITE).id
+        self._site_tip = m.site(mjcf.PAD_TIP_SITE).id
+        self._body_pad = m.body(mjcf.PAD_BODY).id
+        self._geom_pad = m.geom(mjcf.PAD_GEOM).id
+        self._geom_blade = m.geom(mjcf.WORKPIECE_GEOM).id
+        self._mocap = m.body_mocapid[m.body(mjcf.WORKPIECE_BODY).id]
+        self._force_adr = m.sensor_adr[m.sensor(mjcf.FORCE_SENSOR).id]
+        self._q_lower = self.robot.position_lower + 1e-3
+        self._q_upper = self.robot.position_upper - 1e-3
+        self._filter = SecondOrderLowPass(force_filter_hz, 1.0 / physics_timestep_s)
+        self._warning_counts = self.data.warning.number  # view into mjData
+        self._sensor_force = self.data.sensordata[self._force_adr: self._force_adr + 3]
+        self._R_world_sensor = self.data.site_xmat[self._site_sensor].reshape(3, 3)
+        self._duration_s = self.task.path.duration_s
+        self._contact_force6 = np.zeros(6)
+        self._pad_velocity6 = np.zeros(6)
+        self.workpiece: Workpiece = self.task.workpiece
+
+    # ------------------------------------------------------------------ Gymnasium API
+    @property
+    def dt(self) -> float:
+        """Control period [s]: physics timestep × frame_skip."""
+        return self.model.opt.timestep * self.frame_skip
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        mujoco.mj_resetData(self.model, self.data)
+        self._reset_model()
+        mujoco.mj_forward(self.model, self.data)
+        self._filter.reset(self._measured_force_sample())
+        self._s_bar, self._surface = None, None
+        self._update_path_state()
+        self._prev_action = np.zeros(6)
+        self._time_off_contact = 0.0
+        self._normal_force, self._in_contact = self._contact_normal_force()
+        obs = self._get_obs()
+        return obs, self._info_base(self._in_contact, self._normal_force)
+
+    def step(self, action: np.ndarray):
+        action = np.asarray(action, dtype=float).reshape(6)
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action}")
+        action = np.clip(action, -1.0, 1.0)
+        m, d = self.model, self.data
+        d.ctrl[:] = action * self._velocity_limits
+        self._apply_tool_friction()
+        onset_velocity = None
+        tip = d.site_xpos[self._site_tip]
+        for _ in range(self.frame_skip):
+            tip_before = tip.copy()
+            ncon_before = d.ncon
+            mujoco.mj_step(m, d)
+            self._filter(self._measured_force_sample())  # the F/T sensor at the physics rate
+            if ncon_before == 0 and d.ncon > 0 and onset_velocity is None:
+                # Pad tip velocity along the surface normal, towards the part, at touch-down.
+                n_world = self._surface.normal_world
+                onset_velocity = float((tip_before - tip) @ n_world / m.opt.timestep)
+        mujoco.mj_kinematics(m, d)
+        self._update_path_state()
+        normal_force, in_contact = self._contact_normal_force()
+        self._normal_force, self._in_contact = normal_force, in_contact
+        self._time_off_contact = 0.0 if in_contact else self._time_off_contact + self.dt
+        reward, reward_info = self._get_reward(action, normal_force)
+        reason = self._termination_reason(normal_force)
+        terminated = reason is not None
+        truncated = not terminated and d.time >= self.time_limit_s - 1e-9
+        if truncated:
+            reason = "time_limit"
+        self._prev_action = action
+        obs = self._get_obs()
+        info = self._info_base(in_contact, normal_force)
+        info.update(reward_info)
+        info["termination_reason"] = reason
+        info["is_success"] = reason == "path_completed"
+        if onset_velocity is not None:
+            info["contact_onset_normal_velocity_mps"] = onset_velocity
+        return obs, reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self._height, self._width)
+        self._renderer.update_scene(self.data, camera=mjcf.TOOL_CAMERA)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ model state
+    def _reset_model(self) -> None:
+        """Draw the registration error and the sensor bias, place the arm at the start."""
+        rng = self.np_random
+        nominal = self.task.workpiece
+        translation = rng.uniform(-1.0, 1.0, 3) * self.registration_translation_m
+        rotation = rng.uniform(-1.0, 1.0, 3) * self.registration_rotation_rad
+        self.workpiece = nominal.displaced(translation, rotation)
+        self.data.mocap_pos[self._mocap] = self.workpiece.p_world_workpiece
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, self.workpiece.R_world_workpiece.ravel())
+        self.data.mocap_quat[self._mocap] = quat
+        self._force_bias = float(rng.uniform(-1.0, 1.0) * self.force_bias_range_N)
+        q = self._start_configuration()
+        self.data.qpos[:6] = q
+        self.data.act[:6] = q  # the servos' position targets
+        self.data.qvel[:] = 0.0
+
+    def _start_configuration(self) -> np.ndarray:
+        q = np.asarray(self.task.q_start, dtype=float)
+        T_start = self.robot.tcp_pose(q)
+        normal_nominal = -T_start.rotation[:, 2]  # tool z points into the surface
+        clearance = self.workpiece.closest_point(T_start.translation).signed_distance_m
+        lift = max(self.start_offset_m, 5e-4 - clearance if clearance < -1e-6 else 0.0)
+        if lift <= 0.0:
+            return q.copy()
+        target = pin.SE3(T_start.rotation, T_start.translation + lift * normal_nominal)
+        return solve_tcp_ik(self.robot, target, q).q
+
+    def _measured_force_sample(self) -> float:
+        """One F/T sample: compensated normal force + bias + noise [N]."""
+        f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
+        if self.force_noise_std_N > 0.0:
+            f += self.force_noise_std_N * float(self.np_random.standard_normal())
+        return f + self._force_bias
+
+    def _contact_normal_force(self) -> tuple[float, bool]:
+        """True pad-blade normal force [N] (sum over contacts) and whether they touch."""
+        d = self.data
+        if d.ncon == 0:
+            return 0.0, False
+        # Only the pad and the blade collide (all other geoms have contype 0) and their
+        # contacts are frictionless (condim 1): each active contact has one constraint row,
+        # whose force is the normal force along the contact frame's first axis. A heightfield
+        # gives several contacts on neighbouring prisms with slightly different normals: the
+        # normal force is their vector sum projected on the analytic surface normal.
+        address = d.contact.efc_address
+        active = address >= 0
+        if not active.any():
+            return 0.0, False
+        force_world = d.efc_force[address[active]] @ d.contact.frame[active, :3]
+        return abs(float(force_world @ self._surface.normal_world)), True
+
+    def _apply_tool_friction(self) -> None:
+        """Friction of the spinning pad (``tool_friction``), held over the control period."""
+        d = self.data
+        d.xfrc_applied[self._body_pad] = 0.0
+        normal_force, touching = self._normal_force, self._in_contact  # at the current state
+        if not touching or normal_force <= 0.0:
+            return
+        n_world = self._surface.normal_world
+        v = self._pad_velocity6[3:]  # from _update_path_state, same instant
+        force, torque_axis = tool_friction(
+            v - (v @ n_world) * n_world, normal_force, self.contact)
+        d.xfrc_applied[self._body_pad, :3] = force
+        lever = self._tip_world - d.xipos[self._body_pad]
+        d.xfrc_applied[self._body_pad, 3:] = _cross(lever, force) + torque_axis * self._z_tool
+
+    # ------------------------------------------------------------------ task quantities
+    def _update_path_state(self) -> None:
+        """Projection of the pad tip on the path and on the real surface, path frame, speed.
+
+        Plain-float arithmetic on 3-vectors: numpy's per-call overhead would cost more than
+        the physics here.
+        """
+        d = self.data
+        path = self.task.path
+        tip = d.site_xpos[self._site_tip].copy()
+        guess = None if self._surface is None else self._surface.chord_span_m
+        self._surface = self.workpiece.closest_point(tip, guess)
+        window = None if self._s_bar is None else 0.005 / path.speed_mps
+        proj = path.project(tip, self._s_bar, window)
+        self._s_bar = proj.scaled_arc_length
+        tangent, axis = path.frame_at(self._s_bar)
+        nx, ny, nz = self._surface.normal_world.tolist()
+        ax, ay, az = (-nx, -ny, -nz) if axis is None else axis.tolist()
+        tx, ty, tz = tangent.tolist()
+        # Path frame: x along the tangent, z along the desired tool axis, y = z × x.
+        sx, sy, sz = ay * tz - az * ty, az * tx - ax * tz, ax * ty - ay * tx
+        inv = 1.0 / math.sqrt(sx * sx + sy * sy + sz * sz)
+        sx, sy, sz = sx * inv, sy * inv, sz * inv
+        tx, ty, tz = sy * az - sz * ay, sz * ax - sx * az, sx * ay - sy * ax
+        ex, ey, ez = (tip - proj.point_world).tolist()
+        self._tip_world = tip
+        self._error_path = np.array([ex * tx + ey * ty + ez * tz, ex * sx + ey * sy + ez * sz,
+                                     ex * ax + ey * ay + ez * az])
+        R = self._R_world_sensor
+        zx, zy, zz = float(R[0, 2]), float(R[1, 2]), float(R[2, 2])
+        self._z_tool = np.array([zx, zy, zz])
+        cx, cy, cz = zy * az - zz * ay, zz * ax - zx * az, zx * ay - zy * ax  # z_tool × axis
+        self._axis_error_path = np.array([cx * tx + cy * ty + cz * tz,
+                                          cx * sx + cy * sy + cz * sz,
+                                          cx * ax + cy * ay + cz * az])
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self._site_tip,
+                                 self._pad_velocity6, 0)
+        vx, vy, vz = self._pad_velocity6[3:].tolist()
+        self._path_speed = vx * tx + vy * ty + vz * tz
+        cos_axis = -(zx * nx + zy * ny + zz * nz)
+        self._tool_axis_error_rad = math.acos(min(1.0, max(-1.0, cos_axis)))
+
+    def _get_obs(self) -> np.ndarray:
+        d = self.data
+        f = self._filter.output
+        return np.concatenate([
+            d.qpos[:6], d.qvel[:6], self._error_path, self._axis_error_path,
+            [f, f - self.force_target_N, self._path_speed, self._s_bar / self._duration_s],
+            self._prev_action,
+        ]).astype(np.float32)
+
+    def _get_reward(self, action: np.ndarray, normal_force: float) -> tuple[float, dict]:
+        v_d = self.task.path.speed_mps
+        errors = {
+            "force": (normal_force - self.force_target_N) / self.force_target_N,
+            "path": float(np.linalg.norm(self._error_path)) / self.path_error_scale_m,
+            "speed": (self._path_speed - v_d) / v_d,
+            "alignment": self._tool_axis_error_rad / self.alignment_scale_rad,
+            "smoothness": float(np.linalg.norm(action - self._prev_action)),
+        }
+        info = {f"reward_{k}": -self.weights[k] * min(e * e, 10.0) for k, e in errors.items()}
+        return sum(info.values()), info
+
+    def _termination_reason(self, normal_force: float) -> str | None:
+        d = self.data
+        if self._warning_counts.any() or not math.isfinite(d.qvel.sum()):
+            return "unstable_simulation"
+        if self._s_bar >= self._duration_s - 0.5 * self.dt:
+            return "path_completed"
+        if normal_force > self.max_force_N:
+            return "excessive_force"
+        if self._time_off_contact >= self.max_off_contact_s:
+            return "lost_contact"
+        q = d.qpos[:6]
+        if ((q <= self._q_lower) | (q >= self._q_upper)).any():
+            return "joint_limit"
+        return None
+
+    def _info_base(self, in_contact: bool, normal_force: float) -> dict:
+        return {
+            "normal_force_N": float(normal_force),
+            "measured_normal_force_N": float(self._filter.output),
+            "path_error_m": float(np.linalg.norm(self._error_path)),
+            "speed_mps": self._path_speed,
+            "progress": self._s_bar / self._duration_s,
+            "scaled_arc_length_s": self._s_bar,
+            "in_contact": bool(in_contact),
+            "tool_axis_error_rad": self._tool_axis_error_rad,
+            "time_s": float(self.data.time),
+        }
+
+
+def _check_positive(**values: float) -> None:
+    for name, value in values.items():
+        if not (np.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name} must be a positive finite number, got {value}")
+
+
+def _check_nonnegative(**values: float) -> None:
+    for name, value in values.items():
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+
+
+def _per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+    if not (np.all(np.isfinite(arr)) and np.all(arr >= 0.0)):
+        raise ValueError(f"{name} must be >= 0 (a number or one per axis), got {value}")
+    return arr
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs ~10 µs per call on small arrays)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])

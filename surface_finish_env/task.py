@@ -1,0 +1,51 @@
+"""The finishing task handed to the env: the desired path, its start configuration, the part."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planners.cartesian_path import ArcLengthPath
+from planners.robot import RobotModel
+from surface_finish_env.waypoints import blade_waypoints
+from surface_finish_env.workpiece import Workpiece
+
+DEFAULT_WORKPIECE_POSITION = {"ur10": (0.85, 0.0, 0.05), "ur5": (0.5, 0.0, 0.05)}
+"""Where the blade sits in front of each robot (workpiece origin in the base frame) [m]."""
+
+
+def default_workpiece(robot_name: str) -> Workpiece:
+    """The blade placed within reach of ``robot_name``."""
+    if robot_name not in DEFAULT_WORKPIECE_POSITION:
+        raise ValueError(
+            f"unknown robot {robot_name!r}; valid robots: {sorted(DEFAULT_WORKPIECE_POSITION)}"
+        )
+    return Workpiece(p_world_workpiece=np.array(DEFAULT_WORKPIECE_POSITION[robot_name]))
+
+
+@dataclass(frozen=True)
+class FinishingTask:
+    """What the env asks the robot to do.
+
+    ``path`` is the desired TCP path with its constant speed v_d (``path.speed_mps``) and the
+    desired tool axis; ``q_start`` [rad] puts the TCP on ``path.position(0)``; ``workpiece`` is
+    where the plan assumes the part is (the env may displace the real one: registration error).
+    """
+
+    path: ArcLengthPath
+    q_start: np.ndarray
+    workpiece: Workpiece = field(default_factory=Workpiece)
+    waypoints_q: np.ndarray | None = None  # (N, 6) joint waypoints the path was made from
+
+
+def spline_task(robot: RobotModel, speed_mps: float = 0.1, count: int = 44) -> FinishingTask:
+    """The task without the planner: the arc-length spline through the blade's surface
+    waypoints at ``speed_mps``, tool axis along the surface normal."""
+    workpiece = default_workpiece(robot.name)
+    waypoints = blade_waypoints(robot, count, workpiece)
+    path = ArcLengthPath.from_points(
+        waypoints.path.points_world, speed_mps,
+        n_segments=20 * (count - 1), tool_axes_world=-waypoints.path.normals_world,
+    )
+    return FinishingTask(path, waypoints.q[0].copy(), workpiece, waypoints.q)

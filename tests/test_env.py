@@ -1,0 +1,230 @@
+"""SurfaceFinish-v0: API conformance, determinism, rewards, terminations, sensing."""
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from env_harness import SimpleTracker
+from gymnasium.utils.env_checker import check_env
+
+import surface_finish_env  # noqa: F401  (registers the env)
+from surface_finish_env.env import OBSERVATION_SIZE, REWARD_TERMS, SurfaceFinishEnv
+
+
+@pytest.fixture(scope="module")
+def env():
+    environment = SurfaceFinishEnv()
+    yield environment
+    environment.close()
+
+
+def test_gymnasium_checker_passes(env):
+    check_env(env, skip_render_check=True)
+
+
+def test_stable_baselines3_checker_passes():
+    sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_env_checker.check_env(SurfaceFinishEnv(), warn=True)
+
+
+def test_make_with_module_prefix_in_a_fresh_interpreter():
+    code = ("import gymnasium as gym; env = gym.make('surface_finish_env:SurfaceFinish-v0'); "
+            "obs, _ = env.reset(seed=0); print(obs.shape)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == f"({OBSERVATION_SIZE},)"
+
+
+def test_make_exposes_mujoco_env_structure():
+    env = gym.make("SurfaceFinish-v0")
+    u = env.unwrapped
+    assert u.dt == pytest.approx(u.model.opt.timestep * u.frame_skip)
+    assert u.dt == pytest.approx(1 / 125)
+    assert u.data.qpos.shape == (7,)  # six arm joints and the pad slide
+    env.close()
+
+
+def run_episode(env, seed, steps, action_fn):
+    obs, _ = env.reset(seed=seed)
+    trace = [obs]
+    for k in range(steps):
+        obs, reward, terminated, truncated, info = env.step(action_fn(k, obs))
+        trace.append(obs)
+        if terminated or truncated:
+            break
+    return np.array(trace)
+
+
+def test_same_seed_and_actions_give_identical_observations():
+    kwargs = dict(registration_translation_m=0.003, registration_rotation_rad=0.01,
+                  force_noise_std_N=0.2, force_bias_N=0.5, start_offset_m=0.002)
+    rng = np.random.default_rng(7)
+    actions = rng.uniform(-0.02, 0.02, size=(40, 6)).astype(np.float32)
+    a = run_episode(SurfaceFinishEnv(**kwargs), 3, 40, lambda k, o: actions[k])
+    b = run_episode(SurfaceFinishEnv(**kwargs), 3, 40, lambda k, o: actions[k])
+    c = run_episode(SurfaceFinishEnv(**kwargs), 4, 40, lambda k, o: actions[k])
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_registration_error_is_drawn_within_range(env):
+    e = SurfaceFinishEnv(registration_translation_m=0.005, registration_rotation_rad=0.02)
+    offsets = []
+    for seed in range(5):
+        e.reset(seed=seed)
+        offsets.append(e.workpiece.p_world_workpiece - e.task.workpiece.p_world_workpiece)
+        np.testing.assert_allclose(e.data.mocap_pos[0], e.workpiece.p_world_workpiece)
+    offsets = np.array(offsets)
+    assert np.all(np.abs(offsets) <= 0.005) and np.ptp(offsets, axis=0).min() > 0.0
+
+
+def test_reward_is_the_sum_of_its_terms(env):
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        obs, reward, *_, info = env.step(rng.uniform(-0.01, 0.01, 6).astype(np.float32))
+        terms = [info[f"reward_{name}"] for name in REWARD_TERMS]
+        assert reward == sum(terms)
+        assert all(t <= 0.0 for t in terms)
+    for key in ("normal_force_N", "path_error_m", "speed_mps", "progress", "in_contact"):
+        assert key in info
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises_before_reaching_mujoco(env, bad):
+    env.reset(seed=0)
+    qpos = env.data.qpos.copy()
+    action = np.zeros(6, dtype=np.float32)
+    action[2] = bad
+    with pytest.raises(ValueError, match="finite"):
+        env.step(action)
+    np.testing.assert_array_equal(env.data.qpos, qpos)
+    assert np.all(np.isfinite(env.data.ctrl))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(robot="kuka"), r"valid robots: \['ur10', 'ur5'\]"),
+        (dict(control_rate_hz=300.0), "whole multiple"),
+        (dict(force_target_N=-1.0), "force_target_N"),
+        (dict(render_mode="human"), "valid"),
+        (dict(registration_rotation_rad=-0.1), "registration_rotation_rad"),
+    ],
+)
+def test_invalid_options_are_named(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SurfaceFinishEnv(**kwargs)
+
+
+def test_held_tool_sensor_agrees_with_contact_force():
+    """Press with 10 N and hold still: the gravity-compensated flange sensor along the tool
+    axis and MuJoCo's contact force must agree within 2 % (static: no tool inertia)."""
+    env = SurfaceFinishEnv()
+    obs, _ = env.reset(seed=0)
+    tracker = SimpleTracker(env, move=False)
+    for _ in range(400):
+        obs, _, terminated, truncated, info = env.step(tracker(obs))
+        assert not (terminated or truncated)
+    assert info["in_contact"]
+    assert info["normal_force_N"] == pytest.approx(10.0, rel=0.02)
+    assert info["measured_normal_force_N"] == pytest.approx(info["normal_force_N"], rel=0.02)
+
+
+def test_following_the_path_completes_it():
+    env = SurfaceFinishEnv()
+    obs, _ = env.reset(seed=0)
+    tracker = SimpleTracker(env)
+    onsets = []
+    for _ in range(int(env.time_limit_s / env.dt)):
+        obs, _, terminated, truncated, info = env.step(tracker(obs))
+        if "contact_onset_normal_velocity_mps" in info:
+            onsets.append(info["contact_onset_normal_velocity_mps"])
+        if terminated or truncated:
+            break
+    assert info["termination_reason"] == "path_completed" and info["is_success"]
+    assert terminated and not truncated
+    assert info["progress"] == pytest.approx(1.0, abs=0.01)
+
+
+def test_excessive_force_terminates():
+    env = SurfaceFinishEnv(max_force_N=15.0)
+    obs, _ = env.reset(seed=0)
+    tracker = SimpleTracker(env, move=False, force_target_N=40.0)
+    for _ in range(300):
+        obs, _, terminated, _, info = env.step(tracker(obs))
+        if terminated:
+            break
+    assert info["termination_reason"] == "excessive_force"
+    assert info["normal_force_N"] > 15.0
+
+
+def test_lost_contact_terminates():
+    env = SurfaceFinishEnv(start_offset_m=0.02, max_off_contact_s=0.2)
+    env.reset(seed=0)
+    for k in range(100):  # noqa: B007 (k is the step count below)
+        _, _, terminated, _, info = env.step(np.zeros(6, dtype=np.float32))
+        if terminated:
+            break
+    assert info["termination_reason"] == "lost_contact"
+    assert (k + 1) * env.dt == pytest.approx(0.2, abs=env.dt)
+
+
+def test_joint_limit_terminates():
+    env = SurfaceFinishEnv(start_offset_m=0.01, max_off_contact_s=100.0)
+    env.reset(seed=0)
+    action = np.zeros(6, dtype=np.float32)
+    action[5] = 1.0  # spin the last wrist joint into its +2 pi limit
+    for _ in range(400):
+        _, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert info["termination_reason"] == "joint_limit"
+
+
+def test_unstable_simulation_terminates(env):
+    env.reset(seed=0)
+    env.data.qvel[1] = 1e12  # a blown-up state: MuJoCo warns and resets
+    _, _, terminated, _, info = env.step(np.zeros(6, dtype=np.float32))
+    assert terminated and info["termination_reason"] == "unstable_simulation"
+
+
+def test_time_limit_truncates():
+    env = SurfaceFinishEnv(time_limit_s=0.1)
+    env.reset(seed=0)
+    for k in range(100):  # noqa: B007 (k is the step count below)
+        _, _, terminated, truncated, info = env.step(np.zeros(6, dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and info["termination_reason"] == "time_limit"
+    assert k + 1 == int(np.ceil(0.1 / env.dt))  # first step at or past the limit
+
+
+def test_contact_onset_reports_normal_approach_velocity():
+    env = SurfaceFinishEnv(start_offset_m=0.003)
+    obs, _ = env.reset(seed=0)
+    tracker = SimpleTracker(env, move=False)
+    onset = None
+    for _ in range(300):
+        obs, _, terminated, _, info = env.step(tracker(obs))
+        if "contact_onset_normal_velocity_mps" in info:
+            onset = info["contact_onset_normal_velocity_mps"]
+            break
+    assert onset is not None
+    # the PI loop approaches at k_fp * f_d plus its integral: a few cm/s, towards the part
+    assert 0.0 < onset < 0.2
+
+
+def test_rgb_array_render_from_the_tool_camera():
+    pytest.importorskip("mujoco")
+    env = SurfaceFinishEnv(render_mode="rgb_array", width=64, height=48)
+    env.reset(seed=0)
+    try:
+        frame = env.render()
+    except Exception as exc:  # no OpenGL context on this machine
+        pytest.skip(f"no rendering backend: {exc}")
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+    assert frame.std() > 0.0
+    env.close()
