@@ -87,8 +87,10 @@ class SurfaceFinishEnv(gym.Env):
     Terminated with ``info["termination_reason"]``: ``path_completed`` (success,
     ``info["is_success"]``), ``excessive_force`` (contact force above ``max_force_N``),
     ``lost_contact`` (no contact for ``max_off_contact_s``), ``joint_limit``,
+    ``info["contact_onset_normal_velocity_mps"]`` is reported at each landing: the first
+    contact after ``landing_debounce_s`` off the part.
     ``unstable_simulation`` (NaN state or a MuJoCo warning). Truncated after
-    ``time_limit_s`` (default: 1.5 × the path duration + 3 s).
+    ``time_limit_s`` (default: 1.5 × the path duration + 10 s).
 
     ## Arguments
     See ``__init__``. ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data,
@@ -106,7 +108,8 @@ class SurfaceFinishEnv(gym.Env):
         physics_timestep_s: float = 0.001,  # [s]; control period must be a multiple
         force_target_N: float = 10.0,
         max_force_N: float = 50.0,
-        max_off_contact_s: float = 3.0,
+        max_off_contact_s: float = 5.0,
+        landing_debounce_s: float = 0.02,  # a touch-down counts after this long off the part
         time_limit_s: float | None = None,
         start_offset_m: float = 0.0,  # lift of the start pose along the surface normal [m]
         registration_translation_m: float | tuple[float, float, float] = 0.0,
@@ -114,6 +117,9 @@ class SurfaceFinishEnv(gym.Env):
         force_noise_std_N: float = 0.0,  # white noise on the sensor, per physics step
         force_bias_N: float = 0.0,  # sensor bias drawn in [-force_bias_N, force_bias_N]
         force_filter_hz: float = 70.0,
+        lift_off_at_progress: float | None = None,  # disturbance: lift the tool off here
+        lift_off_height_m: float = 0.01,  # how far the disturbance lifts the tool [m]
+        lift_off_duration_s: float = 0.2,  # over this time [s]
         contact: mjcf.ContactParameters | None = None,
         tool: ToolSpec | None = None,
         force_weight: float = 1.0,
@@ -141,6 +147,10 @@ class SurfaceFinishEnv(gym.Env):
                 f"control period 1/{control_rate_hz} Hz must be a whole multiple of the physics "
                 f"timestep {physics_timestep_s} s"
             )
+        if lift_off_at_progress is not None and not 0.0 < lift_off_at_progress < 1.0:
+            raise ValueError(f"lift_off_at_progress must lie in (0, 1), got {lift_off_at_progress}")
+        _check_positive(lift_off_height_m=lift_off_height_m,
+                        lift_off_duration_s=lift_off_duration_s)
         _check_positive(force_target_N=force_target_N, max_force_N=max_force_N,
                         max_off_contact_s=max_off_contact_s, path_speed_mps=path_speed_mps,
                         path_error_scale_m=path_error_scale_m,
@@ -166,7 +176,8 @@ class SurfaceFinishEnv(gym.Env):
         self.force_target_N = float(force_target_N)
         self.max_force_N = float(max_force_N)
         self.max_off_contact_s = float(max_off_contact_s)
-        self.time_limit_s = (1.5 * self.task.path.duration_s + 3.0 if time_limit_s is None
+        self.landing_debounce_s = float(landing_debounce_s)
+        self.time_limit_s = (1.5 * self.task.path.duration_s + 10.0 if time_limit_s is None
                              else float(time_limit_s))
         self.start_offset_m = float(start_offset_m)
         self.force_noise_std_N = float(force_noise_std_N)
@@ -197,6 +208,11 @@ class SurfaceFinishEnv(gym.Env):
         self._q_lower = self.robot.position_lower + 1e-3
         self._q_upper = self.robot.position_upper - 1e-3
         self._filter = SecondOrderLowPass(force_filter_hz, 1.0 / physics_timestep_s)
+        # The same filter on the noise- and bias-free reading: the force the paper reports.
+        self._clean_filter = SecondOrderLowPass(force_filter_hz, 1.0 / physics_timestep_s)
+        self.lift_off_at_progress = lift_off_at_progress
+        self.lift_off_duration_s = float(lift_off_duration_s)
+        self._lift_off_speed = float(lift_off_height_m) / float(lift_off_duration_s)
         self._warning_counts = self.data.warning.number  # view into mjData
         self._sensor_force = self.data.sensordata[self._force_adr: self._force_adr + 3]
         self._R_world_sensor = self.data.site_xmat[self._site_sensor].reshape(3, 3)
@@ -216,12 +232,17 @@ class SurfaceFinishEnv(gym.Env):
         mujoco.mj_resetData(self.model, self.data)
         self._reset_model()
         mujoco.mj_forward(self.model, self.data)
-        self._filter.reset(self._measured_force_sample())
+        f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
+        self._clean_filter.reset(f)
+        self._filter.reset(f + self._force_bias)
+        self._lift_off_until = None
         self._s_bar, self._surface = None, None
         self._update_path_state()
         self._prev_action = np.zeros(6)
         self._time_off_contact = 0.0
         self._normal_force, self._in_contact = self._contact_normal_force()
+        self._time_in_flight = 0.0 if self._in_contact else float("inf")
+        self._tip_previous = self.data.site_xpos[self._site_tip].copy()
         obs = self._get_obs()
         return obs, self._info_base(self._in_contact, self._normal_force)
 
@@ -232,18 +253,28 @@ class SurfaceFinishEnv(gym.Env):
         action = np.clip(action, -1.0, 1.0)
         m, d = self.model, self.data
         d.ctrl[:] = action * self._velocity_limits
+        if self.lift_off_at_progress is not None:
+            self._apply_lift_off_disturbance()
         self._apply_tool_friction()
         onset_velocity = None
         tip = d.site_xpos[self._site_tip]
+        h = m.opt.timestep
         for _ in range(self.frame_skip):
-            tip_before = tip.copy()
             ncon_before = d.ncon
-            mujoco.mj_step(m, d)
-            self._filter(self._measured_force_sample())  # the F/T sensor at the physics rate
-            if ncon_before == 0 and d.ncon > 0 and onset_velocity is None:
-                # Pad tip velocity along the surface normal, towards the part, at touch-down.
-                n_world = self._surface.normal_world
-                onset_velocity = float((tip_before - tip) @ n_world / m.opt.timestep)
+            mujoco.mj_step(m, d)  # site_xpos, ncon: of the state this substep started from
+            self._sample_force()  # the F/T sensor runs at the physics rate
+            tip_now = tip.copy()
+            if d.ncon > 0:
+                if (ncon_before == 0 and onset_velocity is None
+                        and self._time_in_flight >= self.landing_debounce_s):
+                    # A landing: the pad tip's velocity along the normal, towards the part,
+                    # over the substep before the touch (not the glide's contact flicker).
+                    onset_velocity = float((self._tip_previous - tip_now)
+                                           @ self._surface.normal_world / h)
+                self._time_in_flight = 0.0
+            else:
+                self._time_in_flight += h
+            self._tip_previous = tip_now
         mujoco.mj_kinematics(m, d)
         self._update_path_state()
         normal_force, in_contact = self._contact_normal_force()
@@ -295,6 +326,10 @@ class SurfaceFinishEnv(gym.Env):
         self.data.qpos[:6] = q
         self.data.act[:6] = q  # the servos' position targets
         self.data.qvel[:] = 0.0
+        # The pad at rest on its spring: weight along the slide axis (tool z) / stiffness.
+        z_tool_world_z = self.robot.tcp_pose(q).rotation[2, 2]
+        tool = self.robot.tool
+        self.data.qpos[6] = -tool.pad_mass_kg * 9.81 * z_tool_world_z / tool.pad_stiffness_N_per_m
 
     def _start_configuration(self) -> np.ndarray:
         q = np.asarray(self.task.q_start, dtype=float)
@@ -307,12 +342,30 @@ class SurfaceFinishEnv(gym.Env):
         target = pin.SE3(T_start.rotation, T_start.translation + lift * normal_nominal)
         return solve_tcp_ik(self.robot, target, q).q
 
-    def _measured_force_sample(self) -> float:
-        """One F/T sample: compensated normal force + bias + noise [N]."""
+    def _sample_force(self) -> None:
+        """One F/T sample, gravity-compensated along the tool axis [N], into both filters:
+        with the configured bias and noise (what the robot measures) and without."""
         f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
+        self._clean_filter(f)
         if self.force_noise_std_N > 0.0:
             f += self.force_noise_std_N * float(self.np_random.standard_normal())
-        return f + self._force_bias
+        self._filter(f + self._force_bias)
+
+    def _apply_lift_off_disturbance(self) -> None:
+        """Once progress passes ``lift_off_at_progress``, add a joint velocity that lifts the
+        TCP along the tool axis, away from the part, for ``lift_off_duration_s``."""
+        d = self.data
+        if self._lift_off_until is None:
+            if self._s_bar / self._duration_s < self.lift_off_at_progress:
+                return
+            self._lift_off_until = d.time + self.lift_off_duration_s
+        if d.time >= self._lift_off_until:
+            return
+        q = d.qpos[:6]
+        J = self.robot.tcp_jacobian_world(q)
+        twist = np.concatenate([-self._lift_off_speed * self._z_tool, np.zeros(3)])
+        qd = d.ctrl[:6] + np.linalg.solve(J, twist)
+        d.ctrl[:6] = np.clip(qd, -self._velocity_limits, self._velocity_limits)
 
     def _contact_normal_force(self) -> tuple[float, bool]:
         """True pad-blade normal force [N] (sum over contacts) and whether they touch."""
@@ -371,7 +424,7 @@ class SurfaceFinishEnv(gym.Env):
         sx, sy, sz = sx * inv, sy * inv, sz * inv
         tx, ty, tz = sy * az - sz * ay, sz * ax - sx * az, sx * ay - sy * ax
         ex, ey, ez = (tip - proj.point_world).tolist()
-        self._tip_world = tip
+        self._tip_world = tip  # a fresh copy each step: safe to hand out in info
         self._error_path = np.array([ex * tx + ey * ty + ez * tz, ex * sx + ey * sy + ez * sz,
                                      ex * ax + ey * ay + ez * az])
         R = self._R_world_sensor
@@ -428,6 +481,7 @@ class SurfaceFinishEnv(gym.Env):
         return {
             "normal_force_N": float(normal_force),
             "measured_normal_force_N": float(self._filter.output),
+            "filtered_normal_force_N": float(self._clean_filter.output),
             "path_error_m": float(np.linalg.norm(self._error_path)),
             "speed_mps": self._path_speed,
             "progress": self._s_bar / self._duration_s,
@@ -435,6 +489,7 @@ class SurfaceFinishEnv(gym.Env):
             "in_contact": bool(in_contact),
             "tool_axis_error_rad": self._tool_axis_error_rad,
             "time_s": float(self.data.time),
+            "pad_tip_world_m": self._tip_world,
         }
 
 

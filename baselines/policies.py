@@ -1,0 +1,96 @@
+"""The paper's controller (and the naive baseline) as policies with SB3's predict protocol.
+
+``policy.predict(obs, state, episode_start, deterministic) -> (action, state)``, as
+``stable_baselines3.common.evaluation.evaluate_policy`` expects. The controllers are stateful
+(integrators, arc length travelled): they reset where ``episode_start`` is true, so one
+policy serves a single env or a vectorized one (one controller per env index).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from planners.controller import (
+    ControllerGains,
+    NaiveController,
+    PathFollowingController,
+)
+from surface_finish_env.env import OBSERVATION_SLICES, SurfaceFinishEnv
+
+_Q = OBSERVATION_SLICES["joint_position_rad"]
+_FORCE = OBSERVATION_SLICES["normal_force_N"]
+
+
+class ControllerPolicy:
+    """Maps the env observation to the env action through a model-based controller.
+
+    The controller sees what a real cell would: joint positions and the filtered,
+    weight-compensated force sensor reading from the observation; contact is declared when
+    that reading exceeds ``contact_threshold_N``. Its joint-velocity command [rad/s] is
+    normalized by the velocity limits into the env's action.
+    """
+
+    def __init__(self, make_controller: Callable[[], Any], velocity_limits: np.ndarray,
+                 dt: float, contact_threshold_N: float = 1.0) -> None:
+        self._make_controller = make_controller
+        self._velocity_limits = np.asarray(velocity_limits, dtype=float)
+        self.dt = float(dt)
+        self.contact_threshold_N = float(contact_threshold_N)
+        self._controllers: list[Any] = []
+        self.last_commands: list[Any] = []
+
+    def reset(self) -> None:
+        """Forget all controller state; the next call starts new episodes."""
+        self._controllers = []
+
+    def predict(
+        self, observation: np.ndarray, state: Any = None,
+        episode_start: np.ndarray | None = None, deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=float)
+        batched = obs.ndim == 2
+        obs = obs.reshape(-1, obs.shape[-1])
+        n = obs.shape[0]
+        starts = (np.ones(n, dtype=bool) if episode_start is None
+                  else np.broadcast_to(np.asarray(episode_start, dtype=bool), (n,)))
+        while len(self._controllers) < n:
+            self._controllers.append(None)
+        actions = np.empty((n, 6), dtype=np.float32)
+        self.last_commands = []
+        for i in range(n):
+            q = obs[i, _Q]
+            if starts[i] or self._controllers[i] is None:
+                self._controllers[i] = self._controllers[i] or self._make_controller()
+                self._controllers[i].reset(q)
+            force = float(obs[i, _FORCE][0])
+            command = self._controllers[i].command(q, force, force > self.contact_threshold_N,
+                                                   self.dt)
+            self.last_commands.append(command)
+            actions[i] = np.clip(command.joint_velocity / self._velocity_limits, -1.0, 1.0)
+        return (actions if batched else actions[0]), state
+
+
+def reference_policy(env: SurfaceFinishEnv, gains: ControllerGains | None = None,
+                     hold_tool_axis: bool = True) -> ControllerPolicy:
+    """The paper's converging-path + impedance controller on ``env``'s task."""
+    robot, path = env.robot, env.task.path
+    gains = ControllerGains() if gains is None else gains
+
+    def make() -> PathFollowingController:
+        return PathFollowingController(robot, path, gains, env.force_target_N, hold_tool_axis)
+
+    return ControllerPolicy(make, robot.velocity_limits, env.dt)
+
+
+def naive_policy(env: SurfaceFinishEnv, gains: ControllerGains | None = None) -> ControllerPolicy:
+    """Nearest-point proportional tracking with the same force loop, no converging path."""
+    robot, path = env.robot, env.task.path
+    gains = ControllerGains() if gains is None else gains
+
+    def make() -> NaiveController:
+        return NaiveController(robot, path, gains, env.force_target_N)
+
+    return ControllerPolicy(make, robot.velocity_limits, env.dt)

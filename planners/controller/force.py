@@ -1,0 +1,72 @@
+"""Impedance force control along the tool Z axis (EQUATIONS.md §6, eq. 33).
+
+f_e = f_c - f_d,  v_f = -k_fp f_e - k_fd f_i,  ḟ_i = f_e,
+
+f_c the measured contact normal force [N] (positive when pressing), v_f the tool velocity along
+its Z axis [m/s] (positive into the surface). Out of contact the integrator is frozen
+(conditional integration): there is no force to regulate, and a winding integrator would make
+the tool hit the surface at a growing speed.
+
+Gain design (defaults in ``ControllerGains``). In contact f_c = k_c (x - x_s), x the TCP depth
+along Z and k_c ≈ 4000 N/m (the pad; the arm in series is far stiffer), and the joint-velocity
+servo makes ẋ ≈ v_f (lag τ ≈ 5-9 ms). Then
+
+    ḟ_e = k_c v_f = -k_c k_fp f_e - k_c k_fd ∫ f_e dt,   s² + k_c k_fp s + k_c k_fd = 0.
+
+k_fp = 1e-3 (m/s)/N gives k_c k_fp = 4 1/s (0.25 s time constant). At 125 Hz the discrete loop
+gain k_c k_fp dt = 0.032 is far below 1 (the monotone limit; 2 is the stability limit), and the
+phase lost at the 4 rad/s crossover to the servo lag, the sample-and-hold and a one-step delay is
+about 4·(0.006 + 0.004 + 0.008) ≈ 0.07 rad: well damped, with margin for a pad 10x stiffer
+(loop gain 0.32) and for slower dynamics of a softer one. ζ = k_c k_fp / (2 √(k_c k_fd)) = 0.8
+gives k_fd = k_c k_fp² / (4 ζ²) ≈ 1.6e-3 (m/s)/(N s), ω_n ≈ 2.5 rad/s. The integral removes the
+steady force error of a constant normal-velocity disturbance (a workpiece tilted against the
+plan, traversed at constant speed), which P alone leaves at v / k_fp (2 N for 2 mm/s).
+
+Landing: PI on this integrating plant has a zero at k_fd / k_fp below ω_n, so an integrator that
+runs during the build-up from 0 N overshoots (19 % with these gains on the UR10 harness) and
+then creeps back over ~k_fp / k_fd. The integral therefore runs only while
+|f_e| <= ``integral_band_N`` (2 N by default): the build-up is the P loop's monotone first-order
+rise, and the PI loop takes over near the target (overshoot 3.6 % in test_controller_force.py).
+"""
+
+from __future__ import annotations
+
+from math import isfinite
+
+
+class ImpedanceForceControl:
+    """Eq. 33 with a conditionally integrated, clamped f_i."""
+
+    def __init__(
+        self, k_fp: float, k_fd: float, force_target_N: float, integral_limit_N_s: float,
+        integral_band_N: float = float("inf"),
+    ) -> None:
+        for name, value in (("k_fp", k_fp), ("k_fd", k_fd), ("force_target_N", force_target_N),
+                            ("integral_limit_N_s", integral_limit_N_s)):
+            if not (isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        self.k_fp = float(k_fp)  # [(m/s)/N]
+        self.k_fd = float(k_fd)  # [(m/s)/(N s)]
+        self.force_target_N = float(force_target_N)  # f_d [N]
+        self.integral_limit_N_s = float(integral_limit_N_s)  # |f_i| bound [N s]
+        self.integral_band_N = float(integral_band_N)  # integrate only while |f_e| <= band [N]
+        self.reset()
+
+    def reset(self) -> None:
+        self.force_integral_N_s = 0.0  # f_i [N s]
+
+    def velocity(self, normal_force_N: float) -> float:
+        """v_f [m/s] (+ into the surface) for f_c [N] at the current f_i (eq. 33)."""
+        return (-self.k_fp * (normal_force_N - self.force_target_N)
+                - self.k_fd * self.force_integral_N_s)
+
+    def update(self, normal_force_N: float, integrate: bool, dt: float) -> float:
+        """v_f [m/s] for f_c [N], then f_i += f_e dt [s] if ``integrate`` (in contact)."""
+        if not isfinite(normal_force_N):
+            raise ValueError(f"normal_force_N must be finite, got {normal_force_N}")
+        v_f = self.velocity(normal_force_N)
+        if integrate and abs(normal_force_N - self.force_target_N) <= self.integral_band_N:
+            lim = self.integral_limit_N_s
+            f_i = self.force_integral_N_s + (normal_force_N - self.force_target_N) * dt
+            self.force_integral_N_s = min(max(f_i, -lim), lim)
+        return v_f

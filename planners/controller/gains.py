@@ -1,0 +1,79 @@
+"""Gains of the path-following + force controller, tuned for a UR10 at 125 Hz (SI units)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from math import isfinite
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Every gain of ``PathFollowingController`` (and the force loop shared with the baseline).
+
+    Defaults: UR10, 125 Hz joint-velocity control, servo lag 5-9 ms, pad 4000 N/m, f_d = 10 N,
+    v_d ~ 0.05 m/s. Derivations are in the docstrings of the modules named per group.
+    """
+
+    # Converging path (converging_path.py, eqs. 22-23). s̄ is in [s], so β_s is a rate: the
+    # lateral distance to the path decays like exp(β_s t). Half the rate of the orientation
+    # error dynamics below (5 rad/s), so the direction of travel keeps up with the tangent.
+    beta_s: float = -2.5  # [1/s], < 0
+    # Orientation PID (orientation.py, eq. 29), j = 1 (θ) and 2 (ψ). With the feedforward the
+    # error obeys ë + k_p ė + k_i e = 0 (k_d = 0): k_i = k_p² / 4 makes it critically damped at
+    # k_p / 2 = 5 rad/s, twice as fast as the converging path (a smaller k_i leaves a slow pole
+    # near k_i / k_p that makes DC overshoot). k_p = 10 rad/s loses 0.2 rad of phase to the 20 ms
+    # of servo lag, sample-and-hold and one-step delay. The error rate is a backward difference
+    # at 125 Hz, so k_d stays 0 by default.
+    k_p1: float = 10.0  # [1/s]
+    k_p2: float = 10.0  # [1/s]
+    k_d1: float = 0.0  # [-] on the backward-differenced error rate
+    k_d2: float = 0.0  # [-]
+    k_i1: float = 25.0  # [1/s²]
+    k_i2: float = 25.0  # [1/s²]
+    orientation_integral_limit: float = 0.05  # |∫e_j dt| bound [rad s]
+    # Tool-axis hold (tool_axis.py, beyond the paper): roll about the tool Y axis, PI +
+    # feedforward, critically damped like the orientation loop.
+    k_p_axis: float = 10.0  # [1/s]
+    k_i_axis: float = 25.0  # [1/s²]
+    axis_integral_limit: float = 0.05  # [rad s]
+    # Impedance force control (force.py, eq. 33). With the pad's k_c = 4000 N/m the loop is
+    # f' = -k_c (k_fp f_e + k_fd ∫f_e): a force pole at k_c k_fp = 16 1/s (k_c k_fp dt = 0.13
+    # at 125 Hz, well below 1; 16 rad/s x ~20 ms of servo lag, filter and hold = 0.3 rad of
+    # phase) and an integral zero at k_fd / k_fp = 5 1/s that rejects the slow force drift of
+    # a path that is not exactly on the part (tuned in the env: 0.1 N RMSE, vs 1.1 N at
+    # k_fp = 1e-3). The integral runs only within ``force_integral_band_N`` of the target.
+    k_fp: float = 4e-3  # [(m/s)/N]
+    k_fd: float = 2e-2  # [(m/s)/(N s)]
+    force_integral_limit_N_s: float = 1.0  # |f_i| bound [N s] (k_fd f_i <= 20 mm/s)
+    force_integral_band_N: float = 2.0  # integrate f_e only while |f_e| <= band [N]
+    # Approach / landing out of contact (approach.py).
+    landing_speed_mps: float = 3e-3  # normal speed near and below the planned surface [m/s]
+    approach_gain: float = 2.5  # [1/s], = -β_s: the converging path's decay, along the normal
+    approach_margin_m: float = 1e-3  # land at ``landing_speed_mps`` from this height [m]
+    approach_speed_max_mps: float = 0.02  # [m/s]
+    # Land first, then travel (travel_gate.py): the feed ramps up over ``travel_ramp_s`` once
+    # the force reaches ``travel_force_fraction`` of the target, and down while off the part.
+    travel_ramp_s: float = 0.2  # [s]; 0 disables the gate (the paper: always v_d)
+    travel_force_fraction: float = 0.8  # [-]
+    # End of the path: stop travelling and lift off along -Z by ``lift_off_height_m``.
+    lift_off_speed_mps: float = 5e-3  # [m/s]
+    lift_off_height_m: float = 0.01  # above the planned surface [m]
+    # Projection (eq. 20): search window of arc length each side of the last s̄_c.
+    projection_window_m: float = 0.01  # [m] (0.2 m/s for one 8 ms step is 1.6 mm)
+    # Damped inverse (joint_velocity.py).
+    sigma_threshold: float = 0.05  # σ_min below which damping starts [Jacobian units]
+    damping_max: float = 0.05  # λ at σ_min = 0 [Jacobian units]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isfinite(value):
+                raise ValueError(f"ControllerGains.{f.name} must be finite, got {value}")
+            if f.name == "beta_s":
+                if value >= 0.0:
+                    raise ValueError(f"ControllerGains.beta_s must be < 0 [1/s], got {value}")
+            elif value < 0.0:
+                raise ValueError(f"ControllerGains.{f.name} must be >= 0, got {value}")
+        for name in ("projection_window_m", "sigma_threshold", "approach_speed_max_mps"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"ControllerGains.{name} must be > 0, got {getattr(self, name)}")

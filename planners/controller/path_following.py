@@ -1,0 +1,206 @@
+"""The paper's path-following + force controller (EQUATIONS.md §5-6), MuJoCo-free.
+
+Per step (``PathFollowingController.command``):
+
+1. TCP pose and tool Jacobian J_t (one Pinocchio pass).
+2. Projection onto P̄ near the last s̄_c (eq. 20), DC (eq. 21), converging tangent t and Q''
+   (eqs. 22-23). DC's component along the tool Z axis is left to the force / approach channel
+   (eq. 34's selection): the converging path acts in the tool's motion plane.
+3. Direction of travel = tool Y: angles θ, ψ vs θ_d, ψ_d of t (eqs. 25-26), feedforward ε_j
+   (eqs. 27-28), PID law u_j (eq. 29), base angular velocity ω_b (eq. 30).
+4. Optional (``hold_tool_axis``): the rate about tool Y from ``ToolAxisHold`` (tool_axis.py).
+5. Along tool Z: in contact the impedance law (eq. 33); out of contact the approach law
+   (approach.py).
+6. q̇_d = J_t⁻¹ [v = (0, v_d, v_f); ω_ee] (eqs. 31-32, 34), damped near singularities, scaled
+   into the joint velocity limits.
+
+At the path end (s̄_c = duration) the command latches to "done": no travel, no rotation, lift
+off along -Z at ``lift_off_speed_mps`` until ``lift_off_height_m`` above the planned surface.
+"""
+
+from __future__ import annotations
+
+from math import isfinite, sqrt
+
+import numpy as np
+
+from planners.cartesian_path import ArcLengthPath
+from planners.controller.approach import approach_speed
+from planners.controller.command import ControlCommand
+from planners.controller.converging_path import converging_path_state
+from planners.controller.force import ImpedanceForceControl
+from planners.controller.gains import ControllerGains
+from planners.controller.joint_velocity import joint_velocity_command, tool_twist
+from planners.controller.orientation import (
+    OrientationPID,
+    base_angular_velocity,
+    orientation_feedforward,
+    velocity_direction_angles,
+)
+from planners.controller.path_evaluator import PathEvaluator
+from planners.controller.tcp_state import TcpState, checked_configuration, tcp_state
+from planners.controller.tool_axis import (
+    ToolAxisHold,
+    ToolAxisReference,
+    desired_roll_rate,
+    replace_roll_rate,
+    tool_axis_roll_error,
+)
+from planners.controller.travel_gate import TravelGate
+from planners.robot import RobotModel
+
+_ZERO3 = np.zeros(3)
+
+
+class PathFollowingController:
+    """Converging-path orientation control + impedance force control (Wen & Pagilla 2021).
+
+    Args:
+        robot: the arm with its tool (``planners.robot.load_robot``).
+        path: the desired path P̄(s̄) in the robot base (world) frame; needs tool axes when
+            ``hold_tool_axis``.
+        gains: ``ControllerGains``.
+        force_target_N: f_d [N], contact normal force to hold.
+        hold_tool_axis: also steer the rotation about the direction of travel so the tool Z axis
+            follows ``path.tool_axis`` (beyond the paper, tool_axis.py); ``False`` is the paper's
+            two-angle law.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        path: ArcLengthPath,
+        gains: ControllerGains = ControllerGains(),  # noqa: B008 - frozen, immutable
+        force_target_N: float = 10.0,
+        hold_tool_axis: bool = True,
+    ) -> None:
+        if not (isfinite(force_target_N) and force_target_N >= 0.0):
+            raise ValueError(f"force_target_N must be finite and >= 0, got {force_target_N}")
+        if hold_tool_axis and path.tool_axis_spline is None:
+            raise ValueError("hold_tool_axis needs a path built with tool_axes_world")
+        self.robot = robot
+        self.path = path
+        self.gains = gains
+        self.force_target_N = float(force_target_N)
+        self.hold_tool_axis = bool(hold_tool_axis)
+        self._data = robot.model.createData()
+        self._evaluator = PathEvaluator(path)
+        self._speed = float(path.speed_mps)
+        self._travel = TravelGate(gains.travel_ramp_s, gains.travel_force_fraction,
+                                  force_target_N)
+        self._window_s = gains.projection_window_m / self._speed
+        self._pid = OrientationPID(
+            (gains.k_p1, gains.k_p2), (gains.k_d1, gains.k_d2), (gains.k_i1, gains.k_i2),
+            gains.orientation_integral_limit)
+        self._axis_hold = ToolAxisHold(gains.k_p_axis, gains.k_i_axis, gains.axis_integral_limit)
+        self._force = ImpedanceForceControl(
+            gains.k_fp, gains.k_fd, force_target_N, gains.force_integral_limit_N_s,
+            gains.force_integral_band_N)
+        self._limits = np.asarray(robot.velocity_limits, dtype=float)
+        self._scaled_arc_length: float | None = None
+        self._done = False
+
+    @property
+    def scaled_arc_length(self) -> float | None:
+        """s̄_c of the last reference [s] (``None`` before ``reset``)."""
+        return self._scaled_arc_length
+
+    def reset(self, q: np.ndarray) -> None:
+        """Start at ``q`` [rad]: s̄_c from the TCP projected on the whole path; zero integrators."""
+        q = checked_configuration(q, self.robot.nq)
+        state = tcp_state(self.robot, self._data, q)
+        coarse = self.path.project(state.p_world).scaled_arc_length  # whole path (eq. 20)
+        self._scaled_arc_length = self._evaluator.project_local(
+            state.p_world, coarse, self._window_s)  # polished on the spline itself
+        self._pid.reset()
+        self._axis_hold.reset()
+        self._force.reset()
+        self._travel.reset()
+        self._done = False
+
+    def command(
+        self, q: np.ndarray, normal_force_N: float, in_contact: bool, dt: float
+    ) -> ControlCommand:
+        """Joint-velocity command for configuration ``q`` [rad].
+
+        Args:
+            q: joint positions (6,) [rad].
+            normal_force_N: measured contact normal force f_c [N], positive when pressing.
+            in_contact: whether the tool touches the workpiece (selects eq. 33 or approach).
+            dt: control period [s] (integrators and the error-rate difference).
+        """
+        if self._scaled_arc_length is None:
+            raise RuntimeError("call reset(q) before command()")
+        q = checked_configuration(q, self.robot.nq)
+        if not isfinite(normal_force_N):
+            raise ValueError(f"normal_force_N must be finite, got {normal_force_N}")
+        if not (isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be positive and finite, got {dt}")
+        g = self.gains
+        state = tcp_state(self.robot, self._data, q)
+        R = state.R_world_tool
+        z_tool = R[:, 2]
+        cp = converging_path_state(self._evaluator, state.p_world, self._scaled_arc_length,
+                                   self._window_s, g.beta_s, normal_world=z_tool)
+        self._scaled_arc_length = cp.scaled_arc_length
+        normal_distance = -float(cp.dc_world @ z_tool)
+        if cp.scaled_arc_length >= self._evaluator.duration_s:
+            self._done = True
+        if self._done:
+            return self._lift_off(state, cp.scaled_arc_length, cp.dc_world, normal_distance)
+
+        speed = self._speed * self._travel.update(normal_force_N, in_contact, dt)
+
+        # Direction of travel (eqs. 25-30).
+        y_tool = R[:, 1]
+        angles = velocity_direction_angles(y_tool)
+        desired = velocity_direction_angles(cp.tangent_world)
+        feedforward = orientation_feedforward(cp.tangent_world, cp.curvature_world, speed)
+        law = self._pid.update(angles, desired, feedforward, dt)
+        omega_world = base_angular_velocity(law.u_1, law.u_2, angles.theta)
+        e_axis = 0.0
+        if self._evaluator.has_tool_axis:
+            axis = self._evaluator.tool_axis(cp.scaled_arc_length)
+            e_axis = tool_axis_roll_error(R, axis.axis_world)
+        if self.hold_tool_axis:
+            t = cp.tangent_world
+            rate = speed / sqrt(float(t @ t))  # ds̄/dt along Q, as for ε_j
+            reference = ToolAxisReference(e_axis, desired_roll_rate(
+                cp.path_tangent_world, cp.path_tangent_derivative_world, axis.axis_world,
+                axis.axis_rate_world, rate))
+            omega_world = replace_roll_rate(
+                omega_world, y_tool, self._axis_hold.update(reference, dt))
+
+        # Along the tool axis (eq. 33 or the approach law).
+        if in_contact:
+            v_f = self._force.update(normal_force_N, True, dt)
+        else:
+            v_f = approach_speed(normal_distance, g.landing_speed_mps, g.approach_gain,
+                                 g.approach_margin_m, g.approach_speed_max_mps)
+
+        twist = tool_twist(R.T @ omega_world, speed, v_f)
+        solution = joint_velocity_command(
+            state.jacobian_tool, twist, self._limits, g.sigma_threshold, g.damping_max)
+        return ControlCommand(
+            joint_velocity=solution.joint_velocity,
+            scaled_arc_length=cp.scaled_arc_length,
+            dc_world=cp.dc_world,
+            e_1=law.e_1,
+            e_2=law.e_2,
+            e_axis=e_axis,
+            v_f=v_f,
+            normal_distance_m=normal_distance,
+            sigma_min=solution.sigma_min,
+            velocity_scale=solution.velocity_scale,
+            done=False,
+        )
+
+    def _lift_off(
+        self, state: TcpState, s: float, dc_world: np.ndarray, normal_distance: float
+    ) -> ControlCommand:
+        g = self.gains
+        v_f = -g.lift_off_speed_mps if normal_distance < g.lift_off_height_m else 0.0
+        solution = joint_velocity_command(state.jacobian_tool, tool_twist(_ZERO3, 0.0, v_f),
+                                          self._limits, g.sigma_threshold, g.damping_max)
+        return ControlCommand(solution.joint_velocity, s, dc_world, 0.0, 0.0, 0.0, v_f,
+                              normal_distance, solution.sigma_min, solution.velocity_scale, True)

@@ -1,0 +1,41 @@
+"""Named presets of env options: the situations the controllers are evaluated in."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from surface_finish_env.env import SurfaceFinishEnv
+
+_PER_AXIS = 1.0 / np.sqrt(3.0)  # a per-axis range r / sqrt(3) bounds the total by r
+
+SCENARIOS: dict[str, dict[str, Any]] = {
+    # Start at rest on the first waypoint; the part is where the plan assumes.
+    "nominal": {},
+    # The part is shifted by up to 5 mm and rotated by up to 2 degrees (totals) from where the
+    # plan assumes, drawn per episode.
+    "registration": {
+        "registration_translation_m": 0.005 * _PER_AXIS,
+        "registration_rotation_rad": float(np.deg2rad(2.0)) * _PER_AXIS,
+    },
+    # The tool starts 10 mm off the surface and is lifted 10 mm off again at mid-path.
+    "recontact": {
+        "start_offset_m": 0.010,
+        "lift_off_at_progress": 0.5,
+        "lift_off_height_m": 0.010,
+        "lift_off_duration_s": 0.2,
+    },
+}
+
+
+def scenario_options(name: str) -> dict[str, Any]:
+    """The env keyword arguments of scenario ``name``."""
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; valid scenarios: {sorted(SCENARIOS)}")
+    return dict(SCENARIOS[name])
+
+
+def make_scenario_env(name: str, **overrides: Any) -> SurfaceFinishEnv:
+    """``SurfaceFinishEnv`` with the options of scenario ``name``, then ``overrides``."""
+    return SurfaceFinishEnv(**{**scenario_options(name), **overrides})
