@@ -65,7 +65,7 @@ class SurfaceFinishEnv(gym.Env):
     the path, in the path frame (x along the tangent, z along the desired tool axis, i.e. into
     the surface, y = z × x) [m]; the tool-axis error ``z_tool × z_desired`` in the path frame;
     the measured normal force (gravity-compensated F/T sensor along the tool axis, with the
-    configured noise and bias, 2nd-order low-pass at ``force_filter_hz``) [N] and its error to
+    configured lag, noise and bias, 2nd-order low-pass at ``force_filter_hz``) [N] and its error to
     the target [N]; the pad tip's speed along the path [m/s]; progress ``s̄_c / s̄_end``; the
     previous action. ``OBSERVATION_SLICES`` maps block names to slices.
 
@@ -115,7 +115,9 @@ class SurfaceFinishEnv(gym.Env):
         registration_translation_m: float | tuple[float, float, float] = 0.0,
         registration_rotation_rad: float | tuple[float, float, float] = 0.0,
         force_noise_std_N: float = 0.0,  # white noise on the sensor, per physics step
-        force_bias_N: float = 0.0,  # sensor bias drawn in [-force_bias_N, force_bias_N]
+        force_bias_N: float | tuple[float, float] = 0.0,  # bias drawn in [-b, b] or [lo, hi]
+        force_sensor_lag_s: float = 0.0,  # first-order lag of the sensor signal [s]
+        pad_stiffness_range_N_per_m: tuple[float, float] | None = None,  # drawn per episode
         force_filter_hz: float = 70.0,
         lift_off_at_progress: float | None = None,  # disturbance: lift the tool off here
         lift_off_height_m: float = 0.01,  # how far the disturbance lifts the tool [m]
@@ -156,7 +158,7 @@ class SurfaceFinishEnv(gym.Env):
                         path_error_scale_m=path_error_scale_m,
                         alignment_scale_rad=alignment_scale_rad)
         _check_nonnegative(start_offset_m=start_offset_m, force_noise_std_N=force_noise_std_N,
-                           force_bias_N=force_bias_N, force_weight=force_weight,
+                           force_sensor_lag_s=force_sensor_lag_s, force_weight=force_weight,
                            path_weight=path_weight, speed_weight=speed_weight,
                            alignment_weight=alignment_weight,
                            smoothness_weight=smoothness_weight)
@@ -181,7 +183,22 @@ class SurfaceFinishEnv(gym.Env):
                              else float(time_limit_s))
         self.start_offset_m = float(start_offset_m)
         self.force_noise_std_N = float(force_noise_std_N)
-        self.force_bias_range_N = float(force_bias_N)
+        bias = np.asarray(force_bias_N, dtype=float).reshape(-1)
+        if bias.size == 1:
+            bias = np.array([-abs(bias[0]), abs(bias[0])])
+        if bias.size != 2 or not np.all(np.isfinite(bias)) or bias[0] > bias[1]:
+            raise ValueError(f"force_bias_N must be b >= 0 or (low, high), got {force_bias_N}")
+        self.force_bias_range_N = bias
+        self.force_sensor_lag_s = float(force_sensor_lag_s)
+        self._lag_alpha = (1.0 if force_sensor_lag_s == 0.0 else
+                           1.0 - math.exp(-physics_timestep_s / force_sensor_lag_s))
+        if pad_stiffness_range_N_per_m is not None:
+            lo, hi = (float(v) for v in pad_stiffness_range_N_per_m)
+            if not (0.0 < lo <= hi and math.isfinite(hi)):
+                raise ValueError("pad_stiffness_range_N_per_m must be (low, high) with "
+                                 f"0 < low <= high, got {pad_stiffness_range_N_per_m}")
+            pad_stiffness_range_N_per_m = (lo, hi)
+        self.pad_stiffness_range_N_per_m = pad_stiffness_range_N_per_m
         self.weights = {"force": force_weight, "path": path_weight, "speed": speed_weight,
                         "alignment": alignment_weight, "smoothness": smoothness_weight}
         self.path_error_scale_m = float(path_error_scale_m)
@@ -204,6 +221,7 @@ class SurfaceFinishEnv(gym.Env):
         self._geom_pad = m.geom(mjcf.PAD_GEOM).id
         self._geom_blade = m.geom(mjcf.WORKPIECE_GEOM).id
         self._mocap = m.body_mocapid[m.body(mjcf.WORKPIECE_BODY).id]
+        self._pad_joint = m.joint(mjcf.PAD_JOINT).id
         self._force_adr = m.sensor_adr[m.sensor(mjcf.FORCE_SENSOR).id]
         self._q_lower = self.robot.position_lower + 1e-3
         self._q_upper = self.robot.position_upper - 1e-3
@@ -235,6 +253,7 @@ class SurfaceFinishEnv(gym.Env):
         f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
         self._clean_filter.reset(f)
         self._filter.reset(f + self._force_bias)
+        self._lagged_force = f
         self._lift_off_until = None
         self._s_bar, self._surface = None, None
         self._update_path_state()
@@ -321,15 +340,23 @@ class SurfaceFinishEnv(gym.Env):
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, self.workpiece.R_world_workpiece.ravel())
         self.data.mocap_quat[self._mocap] = quat
-        self._force_bias = float(rng.uniform(-1.0, 1.0) * self.force_bias_range_N)
+        self._force_bias = float(rng.uniform(*self.force_bias_range_N))
+        tool = self.robot.tool
+        stiffness = tool.pad_stiffness_N_per_m
+        if self.pad_stiffness_range_N_per_m is not None:
+            stiffness = float(rng.uniform(*self.pad_stiffness_range_N_per_m))
+        joint = self._pad_joint
+        self.model.jnt_stiffness[joint] = stiffness
+        self.model.dof_damping[self.model.jnt_dofadr[joint]] = (
+            2.0 * tool.pad_damping_ratio * math.sqrt(stiffness * tool.pad_mass_kg))
+        self.pad_stiffness_N_per_m = stiffness
         q = self._start_configuration()
         self.data.qpos[:6] = q
         self.data.act[:6] = q  # the servos' position targets
         self.data.qvel[:] = 0.0
         # The pad at rest on its spring: weight along the slide axis (tool z) / stiffness.
         z_tool_world_z = self.robot.tcp_pose(q).rotation[2, 2]
-        tool = self.robot.tool
-        self.data.qpos[6] = -tool.pad_mass_kg * 9.81 * z_tool_world_z / tool.pad_stiffness_N_per_m
+        self.data.qpos[6] = -tool.pad_mass_kg * 9.81 * z_tool_world_z / stiffness
 
     def _start_configuration(self) -> np.ndarray:
         q = np.asarray(self.task.q_start, dtype=float)
@@ -347,6 +374,8 @@ class SurfaceFinishEnv(gym.Env):
         with the configured bias and noise (what the robot measures) and without."""
         f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
         self._clean_filter(f)
+        self._lagged_force += self._lag_alpha * (f - self._lagged_force)  # sensor lag
+        f = self._lagged_force
         if self.force_noise_std_N > 0.0:
             f += self.force_noise_std_N * float(self.np_random.standard_normal())
         self._filter(f + self._force_bias)

@@ -26,6 +26,19 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "lift_off_height_m": 0.010,
         "lift_off_duration_s": 0.2,
     },
+    # Where the model is wrong and learning has room (residual RL): the registration error,
+    # plus a pad stiffness drawn in 2500-6000 N/m (the controller is tuned for 4000), a force
+    # sensor that reads 0.5-1.5 N high (a mis-set payload or a drifting offset: the reference
+    # regulates the reading, so the true force is low by the bias), 10 ms of sensor lag and
+    # 0.2 N of noise per sample.
+    "randomized": {
+        "registration_translation_m": 0.005 * _PER_AXIS,
+        "registration_rotation_rad": float(np.deg2rad(2.0)) * _PER_AXIS,
+        "pad_stiffness_range_N_per_m": (2500.0, 6000.0),
+        "force_bias_N": (0.5, 1.5),
+        "force_sensor_lag_s": 0.01,
+        "force_noise_std_N": 0.2,
+    },
 }
 
 
