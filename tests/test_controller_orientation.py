@@ -203,10 +203,11 @@ def test_converging_from_offset_decays_at_beta(path):
                                    start.psi, duration=4.0)
     dc = run.dc_norm
     assert dc[0] == pytest.approx(0.005, rel=1e-3)
-    assert np.all(np.diff(dc[run.t < 3.5]) < 0.0)  # monotone
-    assert dc[-1] < 0.005 * np.exp(BETA * 3.5)
-    # rate over 1-3 s (after the 0.1 s orientation transient): β_s within 15 %
-    window = (run.t >= 1.0) & (run.t <= 3.0)
+    horizon = 6.0 / -BETA  # six time constants: DC down to 0.25 %, still far above round-off
+    assert np.all(np.diff(dc[run.t < horizon]) < 0.0)  # monotone
+    assert dc[run.t <= horizon][-1] < 0.005 * np.exp(BETA * 0.8 * horizon)
+    # rate over 1.5-5 time constants (after the orientation transient): β_s within 15 %
+    window = (run.t >= 1.5 / -BETA) & (run.t <= 5.0 / -BETA)
     rate = np.polyfit(run.t[window], np.log(dc[window]), 1)[0]
     assert rate == pytest.approx(BETA, rel=0.15)
     assert abs(float(np.max(np.abs(run.e[run.t > 1.0])))) < 0.02

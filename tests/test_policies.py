@@ -10,7 +10,7 @@ from surface_finish_env.scenarios import SCENARIOS, make_scenario_env, scenario_
 
 
 def test_unknown_scenario_lists_valid_names():
-    with pytest.raises(ValueError, match=r"valid scenarios: \['nominal', 'recontact'"):
+    with pytest.raises(ValueError, match=r"valid scenarios: \['nominal', 'randomized', 'recontact'"):
         scenario_options("windy")
 
 
