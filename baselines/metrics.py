@@ -56,8 +56,16 @@ def removal_profile(
     """
     edges = np.arange(-spot_radius_m, path_length_m + spot_radius_m + bin_m, bin_m)
     contact = np.asarray(in_contact, dtype=bool)
-    dwell, _ = np.histogram(np.asarray(arc_length_m)[contact], bins=edges,
-                            weights=np.asarray(normal_force_N)[contact] * dt)
+    arc = np.asarray(arc_length_m, dtype=float)
+    force = np.asarray(normal_force_N, dtype=float)
+    # The tool sweeps from the previous step's arc length to this one during a step: spread
+    # each step's F dt over that stretch (10 sub-samples), not onto one point.
+    sub = 10
+    previous = np.concatenate([arc[:1], arc[:-1]])
+    frac = (np.arange(sub) + 0.5) / sub
+    swept = previous[:, None] + (arc - previous)[:, None] * frac[None, :]
+    weights = np.repeat((force * dt * contact)[:, None] / sub, sub, axis=1)
+    dwell, _ = np.histogram(swept.ravel(), bins=edges, weights=weights.ravel())
     width = max(1, int(round(2.0 * spot_radius_m / bin_m)))
     removal = np.convolve(dwell, np.full(width, 1.0 / (width * bin_m)), mode="same")
     return 0.5 * (edges[1:] + edges[:-1]), removal

@@ -15,6 +15,7 @@ from planners.inverse_kinematics import solve_tcp_ik
 from planners.robot import ROBOT_URDFS, RobotModel, ToolSpec, load_robot
 from surface_finish_env import mjcf
 from surface_finish_env.force_sensing import SecondOrderLowPass, compensated_normal_force
+from surface_finish_env.planned_task import planned_task
 from surface_finish_env.task import FinishingTask, spline_task
 from surface_finish_env.tool_friction import tool_friction
 from surface_finish_env.workpiece import Workpiece
@@ -39,6 +40,10 @@ for _name, _size in OBSERVATION_LAYOUT:
     _start += _size
 OBSERVATION_SIZE = _start
 del _start, _name, _size
+
+TASKS = ("planned", "planned-trajectory", "spline")
+"""Named tasks: the shipped plan's waypoint curve at the optimizer's v_d (default), the paper's
+path from the optimal trajectory's samples at v_d, the waypoint curve at ``path_speed_mps``."""
 
 REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness")
 TERMINATION_REASONS = (
@@ -102,8 +107,8 @@ class SurfaceFinishEnv(gym.Env):
     def __init__(
         self,
         robot: str = "ur10",
-        task: FinishingTask | None = None,
-        path_speed_mps: float = 0.1,  # [m/s] speed of the default spline task
+        task: FinishingTask | str = "planned",  # or one of TASKS
+        path_speed_mps: float = 0.1,  # [m/s] speed of the "spline" task
         control_rate_hz: float = 125.0,  # UR CB3 controller rate
         physics_timestep_s: float = 0.001,  # [s]; control period must be a multiple
         force_target_N: float = 10.0,
@@ -168,7 +173,7 @@ class SurfaceFinishEnv(gym.Env):
             "registration_rotation_rad", registration_rotation_rad)
 
         self.robot: RobotModel = load_robot(robot, tool)
-        self.task = spline_task(self.robot, path_speed_mps) if task is None else task
+        self.task = _make_task(task, self.robot, path_speed_mps)
         self.robot.check_configuration(self.task.q_start, "task.q_start")
         self.frame_skip = int(frame_skip)
         self.model = mjcf.build_model(self.robot, self.task.workpiece, physics_timestep_s, contact,
@@ -520,6 +525,18 @@ class SurfaceFinishEnv(gym.Env):
             "time_s": float(self.data.time),
             "pad_tip_world_m": self._tip_world,
         }
+
+
+def _make_task(task: FinishingTask | str, robot: RobotModel, speed_mps: float) -> FinishingTask:
+    if isinstance(task, FinishingTask):
+        return task
+    if task == "planned":
+        return planned_task(robot.name, "waypoints")
+    if task == "planned-trajectory":
+        return planned_task(robot.name, "trajectory")
+    if task == "spline":
+        return spline_task(robot, speed_mps)
+    raise ValueError(f"unknown task {task!r}; valid tasks: {list(TASKS)} or a FinishingTask")
 
 
 def _check_positive(**values: float) -> None:

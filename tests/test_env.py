@@ -112,6 +112,9 @@ def test_non_finite_action_raises_before_reaching_mujoco(env, bad):
         (dict(force_target_N=-1.0), "force_target_N"),
         (dict(render_mode="human"), "valid"),
         (dict(registration_rotation_rad=-0.1), "registration_rotation_rad"),
+        (dict(task="circle"), r"valid tasks: \['planned', 'planned-trajectory', 'spline'\]"),
+        (dict(force_bias_N=(1.0, 0.5)), "force_bias_N"),
+        (dict(pad_stiffness_range_N_per_m=(0.0, 10.0)), "pad_stiffness_range_N_per_m"),
     ],
 )
 def test_invalid_options_are_named(kwargs, message):
@@ -184,7 +187,8 @@ def test_joint_limit_terminates():
     assert info["termination_reason"] == "joint_limit"
 
 
-def test_unstable_simulation_terminates(env):
+def test_unstable_simulation_terminates(env, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
     env.reset(seed=0)
     env.data.qvel[1] = 1e12  # a blown-up state: MuJoCo warns and resets
     _, _, terminated, _, info = env.step(np.zeros(6, dtype=np.float32))

@@ -16,11 +16,11 @@ class ControllerGains:
 
     # Converging path (converging_path.py, eqs. 22-23). s̄ is in [s], so β_s is a rate: the
     # lateral distance to the path decays like exp(β_s t). The orientation loop below is
-    # critically damped at k_p / 2 = 20 rad/s, twice the path's convergence, so the direction
-    # of travel keeps up with the converging tangent (DC decays monotonically). Tuned in the
-    # env at 0.26 m/s (the planner's speed): lateral RMSE 0.5 mm, against 1.6 mm at
-    # β_s = -2.5, k_p = 10; k_p x the ~7 ms servo lag stays below 0.3 rad.
-    beta_s: float = -10.0  # [1/s], < 0
+    # critically damped at k_p / 2 = 20 rad/s, 1.7x the path's convergence, so the direction
+    # of travel keeps up with the converging tangent (DC decays monotonically in the kinematic
+    # model). Tuned in the env at the planner's 0.26 m/s: lateral RMSE 0.43 mm, against
+    # 1.6 mm at β_s = -2.5, k_p = 10; k_p x the ~7 ms servo lag stays below 0.3 rad.
+    beta_s: float = -12.0  # [1/s], < 0
     # Orientation PID (orientation.py, eq. 29), j = 1 (θ) and 2 (ψ). With the feedforward the
     # error obeys ë + k_p ė + k_i e = 0 (k_d = 0): k_i = k_p² / 4 makes it critically damped
     # (a smaller k_i leaves a slow pole near k_i / k_p that makes DC overshoot). The error rate

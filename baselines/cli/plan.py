@@ -1,0 +1,97 @@
+"""``surface-finish plan``: the time-optimal trajectory through joint waypoints (EQUATIONS §2-4).
+
+Writes the grid solution, dense eq. 12 samples and the arc-length Cartesian path to ``--out``
+(.npz) and an optional JSON summary. Bad input: the ``PlanningError`` message on stderr, exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "plan", help="time-optimal constant-speed trajectory through joint waypoints",
+        description=__doc__)
+    parser.add_argument("--robot", choices=("ur10", "ur5"), default="ur10")
+    parser.add_argument("--waypoints", type=Path, required=True,
+                        help="joint waypoints, .npy of shape (N+1, 6) [rad]")
+    parser.add_argument("--torque-fraction", type=float, default=0.7,
+                        help="usable share of the URDF effort limits (default 0.7)")
+    parser.add_argument("--intervals-per-stage", type=int, default=10,
+                        help="collocation intervals per stage n_p (default 10)")
+    parser.add_argument("--path-tolerance", type=_tolerance, default=1e-3,
+                        help="max TCP distance from the waypoint curve [m] (default 0.001; "
+                             "'none' disables)")
+    parser.add_argument("--end-stages", choices=("ramp", "strict"), default="ramp",
+                        help="ramp: first/last stage with speed <= v_d (default); strict: "
+                             "speed = v_d everywhere except the two rest nodes")
+    parser.add_argument("--dense-per-interval", type=int, default=10,
+                        help="eq. 12 samples per grid interval in the output (default 10)")
+    parser.add_argument("--out", type=Path, required=True, help="output .npz")
+    parser.add_argument("--json", type=Path, default=None, help="summary JSON")
+    parser.add_argument("--verbose", action="store_true", help="print IPOPT's log")
+    parser.set_defaults(func=run)
+
+
+def _tolerance(text: str) -> float | None:
+    return None if text.lower() == "none" else float(text)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from planners.errors import PlanningError
+    from planners.robot import load_robot
+    from planners.trajectory_optimization import plan_time_optimal
+
+    robot = load_robot(args.robot)
+    try:
+        try:
+            waypoints = np.load(args.waypoints, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise PlanningError(f"cannot read waypoints {args.waypoints}: {exc}") from exc
+        traj = plan_time_optimal(
+            robot, waypoints, intervals_per_stage=args.intervals_per_stage,
+            torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
+            ramp_end_stages=args.end_stages == "ramp", verbose=args.verbose)
+        path = traj.cartesian_path(robot)
+    except PlanningError as exc:
+        print(f"surface-finish plan: {exc}", file=sys.stderr)
+        return 2
+    dense = traj.sample(traj.dense_times(args.dense_per_interval))
+    path_points = path.position(path.position_spline.x)  # the equal arc-length samples
+    np.savez(
+        args.out, t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
+        qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, waypoint_index=traj.waypoint_index,
+        speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
+        qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points)
+    summary = {
+        "success": traj.stats.success,
+        "solver_status": traj.stats.status,
+        "iterations": traj.stats.iterations,
+        "speed_mps": traj.speed_mps,
+        "duration_s": traj.duration_s,
+        "solve_time_s": traj.stats.solve_time_s,
+        "build_time_s": traj.stats.build_time_s,
+        "n_variables": traj.stats.n_variables,
+        "n_constraints": traj.stats.n_constraints,
+        "torque_fraction": args.torque_fraction,
+        "tcp_offset_m": robot.tool.tcp_offset_m.tolist(),
+        "velocity_limits": robot.velocity_limits.tolist(),
+        "acceleration_limits": robot.acceleration_limits.tolist(),
+        "max_path_deviation_m": traj.max_path_deviation_m,
+        "path_tolerance_m": args.path_tolerance,
+        "end_stages": args.end_stages,
+        "robot": args.robot,
+        "n_waypoints": int(traj.waypoint_index.size),
+        "path_length_m": path.length_m,
+    }
+    if args.json is not None:
+        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"v_d = {traj.speed_mps:.4f} m/s, T = {traj.duration_s:.3f} s, "
+          f"{traj.stats.iterations} iterations, {traj.stats.status}")
+    return 0

@@ -1,0 +1,258 @@
+"""Benchmark of the multi-stage time-optimal planner (EQUATIONS.md §2).
+
+For 44 UR10 waypoints (the blade path of ``surface_finish_env.waypoints`` when importable, else
+an IK'd test curve) and 7 UR5 waypoints:
+
+1. build time, IPOPT iterations, solve wall, total wall, v_d;
+2. peer: the largest constant tool speed on the FIXED clamped cubic joint spline through the
+   same waypoints (the optimizer's initial guess) with the same limits. Interior stages in closed
+   form (constant tool speed v: q̇ = q'(s) v, q̈ = q''(s) v², τ = g + v² (RNEA(q, q', q'') − g),
+   s the TCP arc length); the first / last stage are ramps as in the optimizer, their limit from
+   TOPP-RA (toppra) reachability: the largest speed reachable from rest at the end of the first
+   stage and the largest speed at the start of the last stage from which the tool can stop;
+3. independent Pinocchio checks on dense eq. 12 samples between knots: worst torque, velocity
+   and acceleration excess over the limits, spread of the tool speed where it is imposed, the
+   waypoint error and the deviation from the waypoint curve.
+
+    python benchmarks/bench_planner.py [--json results.json] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+import toppra as ta
+
+from planners.robot import RobotModel, load_robot
+from planners.trajectory import OptimalTrajectory
+from planners.trajectory_optimization import plan_time_optimal, spline_guess
+
+TORQUE_FRACTION = 0.7
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    case: str
+    n_waypoints: int
+    n_variables: int
+    build_s: float
+    iterations: int
+    solve_s: float
+    total_s: float
+    speed_mps: float
+    duration_s: float
+    peer_speed_mps: float
+    peer_interior_mps: float
+    peer_ramp_in_mps: float
+    peer_ramp_out_mps: float
+    ratio: float
+    torque_excess_dense: float  # max |τ| / (fraction · effort) − 1 on dense samples
+    velocity_excess_dense: float  # max |q̇| / limit − 1
+    acceleration_excess_dense: float  # max |q̈| / limit − 1
+    speed_spread_grid: float  # (max − min) / v_d of ‖J_v q̇‖ at constrained grid points
+    speed_spread_dense: float  # same on dense samples inside the constrained stages
+    waypoint_error_rad: float
+    max_path_deviation_m: float
+
+
+# --- waypoints -----------------------------------------------------------------------------
+
+def own_waypoints(robot: RobotModel, count: int, scale: float,
+                  centre: tuple[float, float, float]) -> np.ndarray:
+    """IK (damped least squares) of a ~0.49 m weaving curve, tool z down, y along travel."""
+    u = np.linspace(0.0, 1.0, count)
+    pts = np.asarray(centre) + scale * np.stack(
+        [0.06 * np.sin(1.5 * np.pi * u), -0.22 + 0.44 * u, 0.035 * np.cos(2 * np.pi * u)], 1)
+    tan = np.stack([0.09 * np.pi * np.cos(1.5 * np.pi * u), np.full_like(u, 0.44),
+                    -0.07 * np.pi * np.sin(2 * np.pi * u)], 1)
+    data, q, out = robot.new_data(), np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.0]), []
+    z = np.array([0.0, 0.0, -1.0])
+    for p, t in zip(pts, tan, strict=True):
+        y = t - (t @ z) * z
+        y /= np.linalg.norm(y)
+        target = pin.SE3(np.column_stack([np.cross(y, z), y, z]), p)
+        for _ in range(200):
+            pin.framesForwardKinematics(robot.model, data, q)
+            err = pin.log6(data.oMf[robot.tcp_frame_id].actInv(target)).vector
+            if np.linalg.norm(err) < 1e-12:
+                break
+            jac = pin.computeFrameJacobian(robot.model, data, q, robot.tcp_frame_id, pin.LOCAL)
+            q = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-10 * np.eye(6), err)
+        out.append(q.copy())
+    return np.array(out)
+
+
+def ur10_waypoints(robot: RobotModel) -> tuple[str, np.ndarray]:
+    try:
+        from surface_finish_env.waypoints import blade_waypoints
+    except ImportError:
+        return "ur10 test curve", own_waypoints(robot, 44, 1.0, (0.85, 0.0, 0.085))
+    return "ur10 blade", blade_waypoints(robot, 44).q
+
+
+# --- peer: constant tool speed on the fixed joint spline -----------------------------------
+
+class _SplinePath(ta.interpolator.AbstractGeometricPath):
+    """toppra view of a piece [t0, t1] of a scipy spline in its own time parameter."""
+
+    def __init__(self, spline, t0: float, t1: float):
+        self._spline, self._interval = spline, np.array([t0, t1])
+
+    def __call__(self, path_positions, order=0):
+        return self._spline(path_positions, order)
+
+    @property
+    def dof(self) -> int:
+        return int(self._spline.c.shape[-1])
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return self._interval
+
+    @property
+    def waypoints(self):
+        return None
+
+
+def peer_speed(robot: RobotModel, waypoints: np.ndarray, samples_per_stage: int = 400):
+    """(v_peer, v_interior, v_ramp_in, v_ramp_out) [m/s] on the fixed joint spline."""
+    tau_max = TORQUE_FRACTION * robot.effort_limits
+    guess = spline_guess(robot, waypoints, tau_max)
+    spline, knots = guess.spline, guess.knot_times_s
+    model, data, fid = robot.model, robot.new_data(), robot.tcp_frame_id
+    n_stages = knots.size - 1
+    v_interior = np.inf
+    if n_stages > 2:
+        t = np.linspace(knots[1], knots[-2], samples_per_stage * (n_stages - 2))
+        for q, qd, qdd in zip(spline(t), spline(t, 1), spline(t, 2), strict=True):
+            pin.forwardKinematics(model, data, q, qd, qdd)
+            pin.updateFramePlacements(model, data)
+            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+            vel = jac @ qd
+            acc = pin.getFrameClassicalAcceleration(model, data, fid,
+                                                    pin.LOCAL_WORLD_ALIGNED).linear
+            s_dot = np.linalg.norm(vel)
+            s_ddot = vel @ acc / s_dot
+            dq = qd / s_dot  # q'(s)
+            ddq = (qdd - dq * s_ddot) / s_dot**2  # q''(s)
+            g = pin.computeGeneralizedGravity(model, data, q)
+            a = pin.rnea(model, data, q, dq, ddq) - g  # τ = g + v² a
+            bounds = [np.min(robot.velocity_limits / np.maximum(np.abs(dq), 1e-12)) ** 2,
+                      np.min(robot.acceleration_limits / np.maximum(np.abs(ddq), 1e-12))]
+            room = np.where(a > 0, tau_max - g, tau_max + g) / np.maximum(np.abs(a), 1e-12)
+            v_interior = min(v_interior, np.sqrt(min(min(bounds), np.min(room))))
+
+    def constraints():
+        vlim = np.stack([-robot.velocity_limits, robot.velocity_limits], axis=1)
+        alim = np.stack([-robot.acceleration_limits, robot.acceleration_limits], axis=1)
+        tlim = np.stack([-tau_max, tau_max], axis=1)
+
+        def inv_dyn(q, qd, qdd):
+            return pin.rnea(model, data, np.asarray(q), np.asarray(qd), np.asarray(qdd))
+
+        return [ta.constraint.JointVelocityConstraint(vlim),
+                ta.constraint.JointAccelerationConstraint(alim),
+                ta.constraint.JointTorqueConstraint(inv_dyn, tlim, np.zeros(robot.nq))]
+
+    def tool_speed(t: float, x: float) -> float:  # x = (dt_spline / dt)²
+        jac = robot.tcp_jacobian_world(spline(t), data)[:3]
+        return float(np.sqrt(max(x, 0.0)) * np.linalg.norm(jac @ spline(t, 1)))
+
+    grid = samples_per_stage // 2
+    first = ta.algorithm.TOPPRA(constraints(), _SplinePath(spline, knots[0], knots[1]),
+                                gridpoints=np.linspace(knots[0], knots[1], grid))
+    reach = first.compute_reachable_sets(0.0, 0.0)
+    v_in = tool_speed(knots[1], reach[-1, 1])
+    last = ta.algorithm.TOPPRA(constraints(), _SplinePath(spline, knots[-2], knots[-1]),
+                               gridpoints=np.linspace(knots[-2], knots[-1], grid))
+    ctrl = last.compute_controllable_sets(0.0, 0.0)
+    v_out = tool_speed(knots[-2], ctrl[0, 1])
+    return min(v_interior, v_in, v_out), v_interior, v_in, v_out
+
+
+# --- independent verification ----------------------------------------------------------------
+
+def verify(robot: RobotModel, traj: OptimalTrajectory, waypoints: np.ndarray) -> dict:
+    data = robot.new_data()
+    tau_max = TORQUE_FRACTION * robot.effort_limits
+    t = traj.dense_times(10)
+    s = traj.sample(t)
+    tau = np.array([pin.rnea(robot.model, data, *x) for x in zip(s.q, s.qd, s.qdd, strict=True)])
+    speed = np.array([np.linalg.norm(robot.tcp_jacobian_world(q, data)[:3] @ qd)
+                      for q, qd in zip(s.q, s.qd, strict=True)])
+    mask = traj.speed_constrained
+    if mask.any():
+        t0, t1 = traj.t_grid[mask][0], traj.t_grid[mask][-1]
+        inside = (t >= t0) & (t <= t1)
+        grid_spread = np.ptp(traj.tcp_speed_grid_mps[mask]) / traj.speed_mps
+        dense_spread = np.ptp(speed[inside]) / traj.speed_mps
+    else:
+        grid_spread = dense_spread = float("nan")
+    q_wp = traj.sample(traj.t_grid[traj.waypoint_index]).q
+    return {
+        "torque_excess_dense": float(np.max(np.abs(tau) / tau_max) - 1.0),
+        "velocity_excess_dense": float(np.max(np.abs(s.qd) / robot.velocity_limits) - 1.0),
+        "acceleration_excess_dense": float(np.max(np.abs(s.qdd) / robot.acceleration_limits)
+                                           - 1.0),
+        "speed_spread_grid": float(grid_spread),
+        "speed_spread_dense": float(dense_spread),
+        "waypoint_error_rad": float(np.max(np.abs(q_wp - waypoints))),
+    }
+
+
+def run_case(case: str, robot: RobotModel, waypoints: np.ndarray) -> BenchRow:
+    t0 = time.perf_counter()
+    traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION)
+    total = time.perf_counter() - t0
+    v_peer, v_int, v_in, v_out = peer_speed(robot, waypoints)
+    st = traj.stats
+    return BenchRow(case, len(waypoints), st.n_variables, st.build_time_s, st.iterations,
+                    st.solve_time_s, total, traj.speed_mps, traj.duration_s, v_peer, v_int, v_in,
+                    v_out, traj.speed_mps / v_peer, max_path_deviation_m=traj.max_path_deviation_m,
+                    **verify(robot, traj, waypoints))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", default=None, help="write the rows as JSON here")
+    parser.add_argument("--quick", action="store_true", help="only the 7-waypoint UR5 case")
+    args = parser.parse_args(argv)
+    cases = []
+    if not args.quick:
+        ur10 = load_robot("ur10")
+        name, wp = ur10_waypoints(ur10)
+        cases.append((name, ur10, wp))
+    ur5 = load_robot("ur5")
+    cases.append(("ur5 test curve", ur5, own_waypoints(ur5, 7, 0.6, (0.5, 0.0, 0.1))))
+    rows = [run_case(*c) for c in cases]
+    header = (f"{'case':16s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} {'solve':>6s} "
+              f"{'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} {'tau_x':>7s} "
+              f"{'spread':>8s} {'wp_err':>8s} {'dev':>8s}")
+    print(header)
+    for r in rows:
+        print(f"{r.case:16s} {r.n_waypoints:4d} {r.n_variables:6d} {r.build_s:6.2f} "
+              f"{r.iterations:5d} {r.solve_s:6.2f} {r.total_s:6.2f} {r.speed_mps:7.4f} "
+              f"{r.duration_s:6.3f} {r.peer_speed_mps:7.4f} {r.ratio:6.3f} "
+              f"{r.torque_excess_dense:7.3f} {r.speed_spread_dense:8.2e} "
+              f"{r.waypoint_error_rad:8.1e} {r.max_path_deviation_m:8.2e}")
+    print("times [s], speeds [m/s]; tau_x: max |tau|/(0.7 effort) - 1 on dense samples "
+          "(< 0: inside); spread: (max-min)/v_d of the tool speed on dense samples of the "
+          "constant-speed stages; dev: max distance from the waypoint curve [m]")
+    for r in rows:
+        print(f"{r.case}: peer interior {r.peer_interior_mps:.4f}, ramp-in "
+              f"{r.peer_ramp_in_mps:.4f}, ramp-out {r.peer_ramp_out_mps:.4f} m/s; grid speed "
+              f"spread {r.speed_spread_grid:.1e}; q̇ excess {r.velocity_excess_dense:.3f}, "
+              f"q̈ excess {r.acceleration_excess_dense:.3f}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump([asdict(r) for r in rows], fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,204 @@
+"""A sparse NLP assembled from mapped constraint blocks, with exact derivatives per block.
+
+A collocation NLP repeats a few small constraint functions over hundreds of grid points. CasADi's
+automatic Jacobian and Hessian of such an MX graph colour the whole problem and sweep every
+mapped function once per colour; here each block instead gets its own symbolic SX Jacobian and
+Hessian of λᵀc (small and dense), evaluated with ``map`` over the block's items and scattered
+into the global sparse matrices by one constant sparse matrix product. The derivatives are the
+same exact first and second derivatives, at a fraction of the cost.
+
+Optional: the per-block functions can be compiled (CasADi ``jit`` with the system C compiler).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ConstraintBlock:
+    """``items`` copies of ``lower <= function(x[var_index[:, i]], params[:, i]) <= upper``.
+
+    ``function`` is an SX function (local variables (n_l,), parameters (n_p,)) -> (m,).
+    """
+
+    name: str
+    function: ca.Function
+    var_index: np.ndarray  # (n_l, items) global variable indices
+    params: np.ndarray  # (n_p, items)
+    lower: np.ndarray  # (m, items)
+    upper: np.ndarray  # (m, items)
+
+    @property
+    def items(self) -> int:
+        return int(self.var_index.shape[1])
+
+    @property
+    def rows_per_item(self) -> int:
+        return int(self.function.size1_out(0))
+
+
+@dataclass(frozen=True)
+class ConstraintGroup:
+    """Rows ``start:stop`` of g belong to block ``name`` (``rows_per_item`` rows per item)."""
+
+    name: str
+    start: int
+    stop: int
+    rows_per_item: int
+
+
+@dataclass(frozen=True)
+class BlockNlp:
+    """``nlpsol`` inputs: the problem dict and the custom ``jac_g`` / ``hess_lag`` options."""
+
+    problem: dict
+    options: dict
+    lbg: np.ndarray
+    ubg: np.ndarray
+    groups: tuple[ConstraintGroup, ...]
+
+
+def compiler_available() -> bool:
+    """Whether CasADi's ``shell`` JIT can find a C compiler (``gcc``, ``cc`` or ``clang``)."""
+    return any(shutil.which(cc) for cc in ("gcc", "cc", "clang"))
+
+
+def assemble_nlp(
+    n_variables: int,
+    objective_weights: np.ndarray,
+    blocks: list[ConstraintBlock],
+    jit: bool = False,
+) -> BlockNlp:
+    """Linear objective ``objective_weights · x`` subject to ``blocks`` (in this row order)."""
+    x = ca.MX.sym("x", n_variables)
+    p = ca.MX.sym("p", 0)
+    lam_f = ca.MX.sym("lam_f")
+    n_g = sum(b.items * b.rows_per_item for b in blocks)
+    lam_g = ca.MX.sym("lam_g", n_g)
+    g_parts, j_vals, j_rows, j_cols, h_vals, h_rows, h_cols, groups = [], [], [], [], [], [], [], []
+    lbg, ubg, row = [], [], 0
+    derivatives = [_derivative_functions(block) for block in blocks]
+    if jit:
+        compiled = iter(_compile([f for d in derivatives for f in (d.jac, d.hess)]))
+        derivatives = [_Derivatives(d.value, next(compiled), next(compiled), d.jac_pattern,
+                                    d.hess_pattern) for d in derivatives]
+    for block, d in zip(blocks, derivatives, strict=True):
+        f_val, f_jac, f_hess = d.value, d.jac, d.hess
+        n_l, m, items = block.var_index.shape[0], block.rows_per_item, block.items
+        local = ca.reshape(x[block.var_index.ravel("F").tolist()], n_l, items)
+        params = ca.DM(block.params)
+        g_parts.append(ca.vec(f_val.map(items)(local, params)))
+        # Jacobian entries: item i, local nonzero e -> (row + i m + r_e, var_index[c_e, i]).
+        r_e, c_e = d.jac_pattern
+        item = np.arange(items)
+        j_rows.append((row + item[:, None] * m + r_e[None, :]).ravel())
+        j_cols.append(block.var_index[c_e, :].T.ravel())
+        j_vals.append(ca.vec(f_jac.map(items)(local, params)))
+        # Hessian entries (upper triangle in global indices): λ of the block's rows.
+        r_e, c_e = d.hess_pattern
+        if r_e.size:
+            lam_loc = ca.reshape(lam_g[row:row + m * items], m, items)
+            a, b = block.var_index[r_e, :].T.ravel(), block.var_index[c_e, :].T.ravel()
+            h_rows.append(np.minimum(a, b))
+            h_cols.append(np.maximum(a, b))
+            h_vals.append(ca.vec(f_hess.map(items)(local, params, lam_loc)))
+        groups.append(ConstraintGroup(block.name, row, row + m * items, m))
+        lbg.append(block.lower.ravel("F"))
+        ubg.append(block.upper.ravel("F"))
+        row += m * items
+    g = ca.vertcat(*g_parts)
+    jac_g = _scatter(n_g, n_variables, np.concatenate(j_rows), np.concatenate(j_cols),
+                     ca.vertcat(*j_vals))
+    hess = _scatter(n_variables, n_variables, np.concatenate(h_rows) if h_rows else [],
+                    np.concatenate(h_cols) if h_cols else [],
+                    ca.vertcat(*h_vals) if h_vals else ca.MX(0, 1))
+    weights = ca.DM(np.asarray(objective_weights, dtype=float))
+    options = {
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess],
+                                ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"]),
+    }
+    return BlockNlp({"x": x, "f": ca.dot(weights, x), "g": g}, options,
+                    np.concatenate(lbg), np.concatenate(ubg), tuple(groups))
+
+
+@dataclass(frozen=True)
+class _Derivatives:
+    """One item's functions: c(l, par), nonzeros of ∂c/∂l, nonzeros of triu ∇²(λᵀc), and the
+    local (row, column) patterns of those nonzeros."""
+
+    value: ca.Function
+    jac: ca.Function
+    hess: ca.Function
+    jac_pattern: tuple[np.ndarray, np.ndarray]
+    hess_pattern: tuple[np.ndarray, np.ndarray]
+
+
+def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
+    loc, par = ca.SX.sym("l", block.var_index.shape[0]), ca.SX.sym("par", block.params.shape[0])
+    lam = ca.SX.sym("lam", block.rows_per_item)
+    c = block.function(loc, par)
+    jac = ca.jacobian(c, loc)
+    hess = ca.triu(ca.hessian(ca.dot(lam, c), loc)[0])
+    fid = block.function.name()
+
+    def pattern(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(sp.row(), dtype=int), np.array(sp.get_col(), dtype=int)
+
+    return _Derivatives(
+        ca.Function(f"{fid}_g", [loc, par], [c]),  # stays SX: nlpsol differentiates it
+        ca.Function(f"{fid}_jac", [loc, par], [jac.nz[:]]),
+        ca.Function(f"{fid}_hessian", [loc, par, lam], [hess.nz[:]]),
+        pattern(jac.sparsity()), pattern(hess.sparsity()))
+
+
+def _compile(functions: list[ca.Function]) -> list[ca.Function]:
+    """``functions`` compiled at -O0 (higher levels cost more compile time than they save), in
+    two C files built in parallel, loaded with ``casadi.external``."""
+    compiler = next(shutil.which(cc) for cc in ("gcc", "cc", "clang") if shutil.which(cc))
+    order = sorted(range(len(functions)), key=lambda i: -functions[i].n_instructions())
+    files: list[list[int]] = [[], []]
+    load = [0, 0]
+    for i in order:  # greedy balance of the instruction counts
+        k = int(np.argmin(load))
+        files[k].append(i)
+        load[k] += functions[i].n_instructions()
+    out: list[ca.Function | None] = [None] * len(functions)
+    with tempfile.TemporaryDirectory() as folder:
+        jobs = []
+        for k, members in enumerate(f for f in files if f):
+            gen = ca.CodeGenerator(f"nlp_blocks_{k}.c")
+            for i in members:
+                gen.add(functions[i])
+            source = gen.generate(folder + os.sep)
+            library = os.path.join(folder, f"nlp_blocks_{k}.so")
+            jobs.append((members, library, subprocess.Popen(
+                [compiler, "-O0", "-fPIC", "-shared", source, "-o", library],
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
+        for members, library, job in jobs:
+            _, err = job.communicate()
+            if job.returncode != 0:
+                raise RuntimeError(f"compiling the NLP derivatives failed: {err.decode()[:500]}")
+            for i in members:
+                out[i] = ca.external(functions[i].name(), library)
+    return out  # type: ignore[return-value]
+
+
+def _scatter(n_rows: int, n_cols: int, rows, cols, values: ca.MX) -> ca.MX:
+    """Sparse (n_rows, n_cols) MX with ``values`` at (rows, cols); duplicates are summed."""
+    rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
+    sp, mapping = ca.Sparsity.triplet(n_rows, n_cols, rows.tolist(), cols.tolist(), True)
+    mapping = np.asarray(mapping, dtype=int)
+    if np.array_equal(mapping, np.arange(mapping.size)) and mapping.size == sp.nnz():
+        return ca.MX(sp, values)
+    gather = ca.DM(ca.Sparsity.triplet(sp.nnz(), mapping.size, mapping.tolist(),
+                                       list(range(mapping.size))), 1.0)
+    return ca.MX(sp, ca.mtimes(gather, values))

@@ -1,0 +1,547 @@
+"""Multi-stage time-optimal trajectory through joint waypoints (EQUATIONS.md §2, Sec. 3).
+
+Formulation (choices where the paper is ambiguous are parameters of ``plan_time_optimal``):
+
+- **Inverse-dynamics form.** Variables at every grid point and midpoint are q, q̇, q̈; the
+  torque u = RNEA(q, q̇, q̈) (eq. 1) is an expression bounded by ``torque_fraction`` of the URDF
+  effort. With X = [q; q̇] the collocation right-hand side F = [q̇; q̈] is linear in the
+  variables, so the Simpson defects (eq. 3) and the Hermite midpoint condition are bilinear
+  (in h and F) and all nonlinearity sits in the torque bound and the kinematics. The paper's
+  forward-dynamics form with u piecewise linear is the same trajectory class only
+  approximately (its q̈ = H⁻¹(u − C q̇ − g) is not quadratic within an interval); the
+  inverse-dynamics form is better conditioned (no H⁻¹), and it represents q̈ exactly as the
+  quadratic that eq. 12 implies. Torques, q̇ and q̈ are bounded at grid points (eq. 10) and
+  also at midpoints (they are variables of the interpolant too).
+- **Multi-stage grid.** Stage p (waypoint p → p+1) has ``n_p`` intervals of Δt_p ∈ ``dt_bounds_s``
+  (paper: 10, [1e-4, 0.2] s). Stages share their boundary node (continuity of q, q̇, q̈ and u,
+  eq. 9) and that node is fixed to the waypoint (eq. 8): every waypoint is passed exactly.
+- **Rest at the ends (eq. 4).** u = 0 is impossible under gravity, so rest means q̇ = q̈ = 0 at
+  t = 0 and t = T_f; the end torques are the gravity torques (bounded like all others).
+- **Constant speed (eqs. 5, 7, 9).** One decision variable v_d. With ``ramp_end_stages=True``
+  (default) the first and last stage are speed-up / slow-down stages with ‖J_v q̇‖ ≤ v_d at
+  their grid points, and ‖J_v q̇‖ = v_d is imposed at every grid point of the interior stages,
+  boundary nodes included. With ``ramp_end_stages=False`` (the strict reading) the equality holds
+  at every grid point except the two rest nodes. The constraints are written squared,
+  ‖J_v q̇‖² − v_d² (smooth at q̇ = 0).
+- **Stage length (eqs. 6-7)** l_p = v_d n_p Δt_p is not imposed: with ‖J_v q̇‖ = v_d at every
+  grid point of a stage it holds to collocation accuracy, and as an extra equality it would be
+  slightly inconsistent (the chord sum of eq. 6 is shorter than the arc). On the end stages it
+  does not apply (the speed there is below v_d).
+- **Path tolerance (beyond the paper).** Between waypoints the optimizer reshapes the TCP path.
+  With ``path_tolerance_m`` (default 1 mm, ``None`` disables) the TCP at every grid point and
+  midpoint must lie within the tolerance of the waypoint curve: the cubic spline through the
+  waypoints' TCP positions (chord-length parameter, as in §3). The distance is measured to
+  c_p(σ̂), σ̂ one Gauss–Newton foot-point step on the stage's spline piece from the foot point of
+  the initial guess, clamped at the path ends (no overshoot past the first or last waypoint).
+  Any curve point is at least as far as the true foot point, so the constraint is conservative.
+  Tool orientation between waypoints is not constrained (as in the paper).
+- **Objective (eq. 11)** min T_f = Σ_p n_p Δt_p.
+- **Initial guess (Sec. 7).** Clamped cubic spline (zero end velocity) through the waypoints,
+  knot times ∝ the TCP chord lengths and then scaled uniformly so that it respects the q̇, q̈ and
+  torque limits; Hermite–Simpson is exact on a cubic, so the guess satisfies every defect.
+  v_d starts at the guess's mean TCP speed on the speed-constrained points.
+
+Derivatives are exact (CasADi, first and second order); IPOPT with MUMPS. The NLP is an MX
+graph of a handful of SX functions ``map``-ed over all intervals and points.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from planners.casadi_dynamics import CasadiDynamics, build_dynamics
+from planners.errors import PlanningError
+from planners.nlp_blocks import BlockNlp, ConstraintBlock, assemble_nlp, compiler_available
+from planners.robot import ARM_JOINT_NAMES, RobotModel
+from planners.trajectory import (
+    OptimalTrajectory,
+    SolverStats,
+    distance_to_curve,
+    waypoint_curve,
+)
+
+DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
+SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece (extrapolated)
+_DT_REF_S = 0.01  # Δt variables are scaled by this (the paper's initial Δt)
+_JIT_MIN_GRID = 200  # automatic jit only pays for its compile time (~2 s) on large problems
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class SplineGuess:
+    """The clamped cubic joint spline through the waypoints (initial guess, Sec. 7)."""
+
+    spline: CubicSpline  # t [s] -> q [rad], knots at the waypoints
+    knot_times_s: np.ndarray  # (N+1,)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each block of variables sits in the NLP vector."""
+
+    n_joints: int
+    n_grid: int  # K grid points
+    n_stages: int
+    intervals: np.ndarray  # (N,) n_p
+    stage_of_interval: np.ndarray  # (K-1,)
+    waypoint_index: np.ndarray  # (N+1,)
+
+    @property
+    def n_z(self) -> int:  # per point: q, q̇, q̈
+        return 3 * self.n_joints
+
+    def offsets(self) -> dict[str, tuple[int, int]]:
+        sizes = {"z_grid": self.n_z * self.n_grid, "z_mid": self.n_z * (self.n_grid - 1),
+                 "dt": self.n_stages, "v_d": 1}
+        out, start = {}, 0
+        for name, size in sizes.items():
+            out[name] = (start, start + size)
+            start += size
+        return out
+
+    @property
+    def n_variables(self) -> int:
+        return self.offsets()["v_d"][1]
+
+
+def plan_time_optimal(
+    robot: RobotModel,
+    waypoints_q: np.ndarray,
+    *,
+    intervals_per_stage: int | Sequence[int] = 10,
+    torque_fraction: float = 0.7,
+    dt_bounds_s: tuple[float, float] = DT_BOUNDS_S,
+    ramp_end_stages: bool = True,
+    path_tolerance_m: float | None = 1e-3,
+    exact_hessian: bool = True,
+    tolerance: float = 1e-8,
+    max_iterations: int = 1000,
+    jit: bool | None = None,
+    ipopt_options: dict | None = None,
+    verbose: bool = False,
+    require_success: bool = True,
+) -> OptimalTrajectory:
+    """Minimum-time trajectory through ``waypoints_q`` (N+1, nq) [rad] at constant tool speed.
+
+    Args:
+        robot: the arm with its tool; limits from ``robot`` (acceleration limits included).
+        waypoints_q: joint waypoints q_d^0 … q_d^N, N ≥ 1, inside the joint limits.
+        intervals_per_stage: n_p, one int for all stages or one per stage.
+        torque_fraction: usable share of the URDF effort limits (paper: 0.7).
+        dt_bounds_s: bounds on every Δt_p [s].
+        ramp_end_stages: first/last stage with speed ≤ v_d (default) instead of = v_d.
+        path_tolerance_m: max TCP distance from the waypoint curve at grid points and
+            midpoints [m]; ``None`` disables the constraint.
+        exact_hessian: exact Hessian of the Lagrangian, else IPOPT's limited-memory BFGS.
+        tolerance: IPOPT ``tol`` (and ``constr_viol_tol``).
+        max_iterations: IPOPT iteration limit.
+        jit: compile the constraint derivatives with the C compiler (CasADi ``jit``); ``None``:
+            when a compiler is found and the grid has ≥ 200 points. Same results, faster.
+        ipopt_options: extra IPOPT options, e.g. ``{"print_timing_statistics": "yes"}``.
+        verbose: print IPOPT's iteration log.
+        require_success: raise ``PlanningError`` unless IPOPT converges.
+
+    Raises:
+        PlanningError: bad input (naming the cause) or a failed solve (naming the IPOPT status
+            and the most violated constraint group).
+    """
+    t_start = time.perf_counter()
+    waypoints = validate_waypoints(robot, waypoints_q)
+    n_stages = waypoints.shape[0] - 1
+    intervals = _intervals(intervals_per_stage, n_stages)
+    _check_scalar("torque_fraction", torque_fraction, 0.0, 1.0)
+    lo_dt, hi_dt = (float(x) for x in dt_bounds_s)
+    if not (0.0 < lo_dt < hi_dt and np.isfinite(hi_dt)):
+        raise PlanningError(f"dt_bounds_s must satisfy 0 < low < high, got {dt_bounds_s}")
+    if path_tolerance_m is not None:
+        _check_scalar("path_tolerance_m", path_tolerance_m, 0.0, np.inf)
+
+    dyn = build_dynamics(robot.model, robot.tcp_frame_id)
+    tau_max = torque_fraction * robot.effort_limits
+    guess = spline_guess(robot, waypoints, tau_max)
+    layout = _make_layout(robot.nq, intervals)
+    constrained, ramp = _speed_masks(layout, ramp_end_stages)
+    points_tcp = np.array([robot.tcp_pose(q).translation for q in waypoints])
+    curve = waypoint_curve(points_tcp)
+    use_jit = (compiler_available() and layout.n_grid >= _JIT_MIN_GRID) if jit is None \
+        else bool(jit)
+    built = _build_nlp(dyn, robot, layout, guess, curve, constrained, ramp, tau_max,
+                       (lo_dt, hi_dt), path_tolerance_m, use_jit)
+    nlp = built.nlp
+    options = _ipopt_options(exact_hessian, tolerance, max_iterations, verbose)
+    options.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
+    options.update(nlp.options if exact_hessian else {"jac_g": nlp.options["jac_g"]})
+    solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, options)
+    build_time = time.perf_counter() - t_start
+
+    t_solve = time.perf_counter()
+    sol = solver(x0=built.x0, lbx=built.lbx, ubx=built.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_time = time.perf_counter() - t_solve
+    st = solver.stats()
+    status = str(st["return_status"])
+    success = status in _SUCCESS
+    x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
+    if not success and require_success:
+        raise PlanningError(f"IPOPT failed with status {status}: "
+                            f"{_worst_violation(built, x, g)}")
+    stats = SolverStats(status, success, int(st["iter_count"]), solve_time, build_time,
+                        layout.n_variables, int(nlp.lbg.size))
+    return _unpack(dyn, layout, x, constrained, curve, stats)
+
+
+def validate_waypoints(robot: RobotModel, waypoints_q: np.ndarray) -> np.ndarray:
+    """Waypoints as a float array (N+1, nq); ``PlanningError`` naming the bad index and joint."""
+    try:
+        waypoints = np.asarray(waypoints_q, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlanningError(f"waypoints are not numeric: {exc}") from exc
+    if waypoints.ndim != 2 or waypoints.shape[1] != robot.nq or waypoints.shape[0] < 2:
+        raise PlanningError(
+            f"waypoints must have shape (N+1 >= 2, {robot.nq}), got {waypoints.shape}")
+    bad = np.argwhere(~np.isfinite(waypoints))
+    if bad.size:
+        i, j = bad[0]
+        raise PlanningError(f"waypoint {i} joint {ARM_JOINT_NAMES[j]} is not finite (NaN/inf)")
+    for name, test, bound in (("below the lower", waypoints < robot.position_lower,
+                               robot.position_lower),
+                              ("above the upper", waypoints > robot.position_upper,
+                               robot.position_upper)):
+        bad = np.argwhere(test)
+        if bad.size:
+            i, j = bad[0]
+            raise PlanningError(
+                f"waypoint {i} joint {ARM_JOINT_NAMES[j]} = {waypoints[i, j]:.4f} rad is {name} "
+                f"joint limit {bound[j]:.4f} rad")
+    steps = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    if np.any(steps < 1e-9):
+        i = int(np.flatnonzero(steps < 1e-9)[0])
+        raise PlanningError(f"waypoints {i} and {i + 1} are repeated (identical joint positions)")
+    data = robot.new_data()
+    points = np.array([robot.tcp_pose(q, data).translation for q in waypoints])
+    chords = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    if np.any(chords < 1e-6):
+        i = int(np.flatnonzero(chords < 1e-6)[0])
+        raise PlanningError(f"waypoints {i} and {i + 1} put the TCP at the same position "
+                            f"({chords[i]:.2e} m apart): no tool path between them")
+    return waypoints
+
+
+def spline_guess(robot: RobotModel, waypoints: np.ndarray, tau_max: np.ndarray,
+                 samples_per_stage: int = 20) -> SplineGuess:
+    """Clamped cubic spline through ``waypoints`` with knot intervals ∝ TCP chord length, its
+    time scaled uniformly (bisection on the scale) so that q̇, q̈ and |τ| ≤ ``tau_max`` hold at
+    ``samples_per_stage`` samples per stage (where the rest torque allows it)."""
+    data = robot.new_data()
+    points = np.array([robot.tcp_pose(q, data).translation for q in waypoints])
+    durations = np.linalg.norm(np.diff(points, axis=0), axis=1)  # ∝ chord: constant speed
+    if durations.size > 2:  # end stages: a constant-acceleration ramp takes twice as long
+        durations[[0, -1]] *= 2.0
+    knots = np.concatenate([[0.0], np.cumsum(durations / durations.sum())])
+    base = CubicSpline(knots, waypoints, bc_type="clamped")
+    s = np.concatenate([np.linspace(a, b, samples_per_stage, endpoint=False)
+                        for a, b in zip(knots[:-1], knots[1:], strict=True)] + [knots[-1:]])
+    q, dq, ddq = base(s), base(s, 1), base(s, 2)
+
+    def feasible(duration: float) -> bool:
+        qd, qdd = dq / duration, ddq / duration**2
+        if np.any(np.abs(qd) > robot.velocity_limits) or np.any(
+                np.abs(qdd) > robot.acceleration_limits):
+            return False
+        tau = np.array([pin.rnea(robot.model, data, *x) for x in zip(q, qd, qdd, strict=True)])
+        gravity = np.array([pin.computeGeneralizedGravity(robot.model, data, qi) for qi in q])
+        return bool(np.all((np.abs(tau) <= tau_max) | (np.abs(tau) <= np.abs(gravity))))
+
+    lo = 0.0
+    hi = max(1e-3, float(np.max(np.abs(dq) / robot.velocity_limits)),
+             float(np.sqrt(np.max(np.abs(ddq) / robot.acceleration_limits))))
+    for _ in range(40):
+        if feasible(hi):
+            break
+        lo, hi = hi, 2.0 * hi
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    duration = 1.02 * hi
+    times = knots * duration
+    return SplineGuess(CubicSpline(times, waypoints, bc_type="clamped"), times)
+
+
+@dataclass(frozen=True)
+class _Nlp:
+    nlp: BlockNlp
+    x0: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+
+
+def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, guess: SplineGuess,
+               curve: CubicSpline, constrained: np.ndarray, ramp: np.ndarray,
+               tau_max: np.ndarray, dt_bounds: tuple[float, float],
+               path_tolerance_m: float | None, jit: bool) -> _Nlp:
+    n, nz, k_grid = layout.n_joints, layout.n_z, layout.n_grid
+    n_points = 2 * k_grid - 1
+    idx_grid, idx_mid, idx_dt, idx_v = _indices(layout)
+    idx_points = np.hstack([idx_grid, idx_mid])  # (nz, 2K-1): grid points, then midpoints
+    no_par = np.zeros((0, 1))
+    z, par0 = ca.SX.sym("z", nz), ca.SX.sym("par", 0)
+    blocks = []
+
+    # eq. 3 Simpson defect + Hermite midpoint on each interval; F = [q̇; q̈] of X = [q; q̇].
+    loc = ca.SX.sym("l", 3 * nz + 1)
+    zk, zm, zk1, h = loc[:nz], loc[nz:2 * nz], loc[2 * nz:3 * nz], _DT_REF_S * loc[3 * nz]
+    xk, xm, xk1 = zk[:2 * n], zm[:2 * n], zk1[:2 * n]
+    fk, fm, fk1 = zk[n:], zm[n:], zk1[n:]
+    simpson = xk1 - xk - h / 6.0 * (fk + 4.0 * fm + fk1)  # eq. 3
+    hermite = xm - 0.5 * (xk + xk1) - h / 8.0 * (fk - fk1)
+    var = np.vstack([idx_grid[:, :-1], idx_mid, idx_grid[:, 1:],
+                     idx_dt[layout.stage_of_interval][None, :]])
+    blocks.append(_block("collocation defect (Simpson eq. 3 / Hermite midpoint)", "collocation",
+                         [loc, par0], ca.vertcat(simpson, hermite), var, no_par, 0.0, 0.0))
+
+    # eq. 1 and 10: |u| = |RNEA(q, q̇, q̈)| ≤ torque_fraction · effort, at grid points and midpoints.
+    effort = robot.effort_limits
+    tau = dyn.rnea(z[:n], z[n:2 * n], z[2 * n:]) / effort
+    blocks.append(_block("torque bound (eq. 10, u / effort)", "torque", [z, par0], tau, idx_points,
+                         no_par, -tau_max[:, None] / effort[:, None],
+                         tau_max[:, None] / effort[:, None]))
+
+    # eqs. 5, 9: ‖J_v q̇‖² − v_d² = 0 (interior) or ≤ 0 (end stages), scaled by the guess speed.
+    x0_z, v_guess = _guess_points(dyn, layout, guess, constrained | ramp)
+    loc = ca.SX.sym("l", 2 * n + 1)
+    p_tcp, _, v_tcp = dyn.tcp(loc[:n], loc[n:2 * n])
+    speed = (ca.sumsqr(v_tcp) - loc[2 * n] ** 2) / v_guess**2
+    for name, fid, mask, low in (
+            ("tool speed = v_d (eq. 5)", "speed", constrained, 0.0),
+            ("tool speed <= v_d (end stages)", "ramp_speed", ramp, -np.inf)):
+        if mask.any():
+            var = np.vstack([idx_grid[:2 * n, mask], np.full((1, int(mask.sum())), idx_v)])
+            blocks.append(_block(name, fid, [loc, par0], speed, var, no_par, low, 0.0))
+
+    # Path tolerance: ‖p_tcp(q) − c_p(σ̂(q))‖² ≤ tol², σ̂ one Gauss-Newton foot-point step from
+    # the guess's foot point σ_0, kept inside the path ends (conservative: any curve point is at
+    # least as far as the foot point).
+    if path_tolerance_m is not None:
+        q = ca.SX.sym("q", n)
+        par = ca.SX.sym("par", 15)  # σ_0, c(σ) coefficients (3, 4), σ range (2)
+        sig0, coef, sig_range = par[0], ca.reshape(par[1:13], 3, 4), par[13:15]
+        p_q = dyn.tcp(q, ca.SX.zeros(n))[0]
+
+        def curve_at(sig):
+            return coef[:, 0] + sig * (coef[:, 1] + sig * (coef[:, 2] + sig * coef[:, 3]))
+
+        dc0 = coef[:, 1] + sig0 * (2.0 * coef[:, 2] + 3.0 * sig0 * coef[:, 3])
+        sig = sig0 + ca.dot(p_q - curve_at(sig0), dc0) / ca.sumsqr(dc0)
+        sig = ca.fmin(ca.fmax(sig, sig_range[0]), sig_range[1])
+        deviation = ca.sumsqr(p_q - curve_at(sig)) / path_tolerance_m**2
+        stage_of_point = np.concatenate([_stage_of_grid(layout), layout.stage_of_interval])
+        points = np.asarray(dyn.tcp.map(n_points)(x0_z[:n], x0_z[n:2 * n])[0]).T
+        ranges = np.array([[SIGMA_RANGE[0]], [SIGMA_RANGE[1]]]).repeat(n_points, axis=1)
+        ranges[0, stage_of_point == 0] = 0.0
+        ranges[1, stage_of_point == layout.n_stages - 1] = 1.0
+        params = np.vstack([_foot_parameters(curve, points, stage_of_point)[None, :],
+                            _piece_coefficients(curve)[:, stage_of_point], ranges])
+        blocks.append(_block("path tolerance (TCP within tol of the waypoint curve)", "path",
+                             [q, par], deviation, idx_points[:n], params, -np.inf, 1.0))
+
+    # Variable bounds: limits, waypoints (eq. 8), rest at both ends (eq. 4), Δt_p.
+    lower = np.concatenate([robot.position_lower, -robot.velocity_limits,
+                            -robot.acceleration_limits])
+    upper = np.concatenate([robot.position_upper, robot.velocity_limits,
+                            robot.acceleration_limits])
+    lbx, ubx = np.empty(layout.n_variables), np.empty(layout.n_variables)
+    lbx[idx_points], ubx[idx_points] = lower[:, None], upper[:, None]
+    waypoints = guess.spline(guess.knot_times_s).T
+    lbx[idx_grid[:n, layout.waypoint_index]] = waypoints
+    ubx[idx_grid[:n, layout.waypoint_index]] = waypoints
+    lbx[idx_grid[n:, [0, -1]]] = ubx[idx_grid[n:, [0, -1]]] = 0.0
+    lbx[idx_dt], ubx[idx_dt] = dt_bounds[0] / _DT_REF_S, dt_bounds[1] / _DT_REF_S
+    lbx[idx_v], ubx[idx_v] = 0.0, np.inf
+    if not constrained.any():
+        lbx[idx_v] = ubx[idx_v] = v_guess  # no speed constraint: v_d is not a decision
+    x0 = np.empty(layout.n_variables)
+    x0[idx_points] = x0_z
+    x0[idx_dt] = np.diff(guess.knot_times_s) / layout.intervals / _DT_REF_S
+    x0[idx_v] = v_guess
+    weights = np.zeros(layout.n_variables)
+    weights[idx_dt] = _DT_REF_S * layout.intervals  # eq. 11: T_f = Σ_p n_p Δt_p
+    nlp = assemble_nlp(layout.n_variables, weights, blocks, jit)
+    return _Nlp(nlp, np.clip(x0, lbx, ubx), lbx, ubx)
+
+
+def _block(name: str, fid: str, inputs: list, expr: ca.SX, var_index: np.ndarray,
+           params: np.ndarray, lower, upper) -> ConstraintBlock:
+    """A ``ConstraintBlock`` of ``expr`` over the columns of ``var_index``; bounds broadcast."""
+    items = var_index.shape[1]
+    m = expr.numel()
+    params = np.broadcast_to(params, (params.shape[0], items)) if params.shape[1] == 1 \
+        else params
+    return ConstraintBlock(name, ca.Function(fid, inputs, [expr]),
+                           np.asarray(var_index, dtype=int), np.asarray(params, dtype=float),
+                           np.broadcast_to(np.asarray(lower, dtype=float), (m, items)),
+                           np.broadcast_to(np.asarray(upper, dtype=float), (m, items)))
+
+
+def _indices(layout: _Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Variable indices: z at grid points (nz, K), at midpoints (nz, K-1), Δt_p (N,), v_d."""
+    off = layout.offsets()
+    nz, k = layout.n_z, layout.n_grid
+    idx_grid = np.arange(*off["z_grid"]).reshape(k, nz).T
+    idx_mid = np.arange(*off["z_mid"]).reshape(k - 1, nz).T
+    return idx_grid, idx_mid, np.arange(*off["dt"]), off["v_d"][0]
+
+
+def _guess_points(dyn: CasadiDynamics, layout: _Layout, guess: SplineGuess,
+                  speed_points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Spline values [q; q̇; q̈] at grid points then midpoints (nz, 2K-1), and the mean TCP
+    speed [m/s] of the guess over ``speed_points`` (grid mask)."""
+    t_grid = _grid_times(layout, guess)
+    t_mid = 0.5 * (t_grid[1:] + t_grid[:-1])
+    t_all = np.concatenate([t_grid, t_mid])
+    z = np.vstack([guess.spline(t_all, d).T for d in range(3)])
+    n = layout.n_joints
+    z[n:, [0, layout.n_grid - 1]] = 0.0  # rest at both ends (eq. 4)
+    speed = np.linalg.norm(np.asarray(dyn.tcp.map(layout.n_grid)(
+        z[:n, :layout.n_grid], z[n:2 * n, :layout.n_grid])[2]), axis=0)
+    pts = speed_points if speed_points.any() else np.ones(layout.n_grid, dtype=bool)
+    return z, float(max(np.mean(speed[pts]), 1e-3))
+
+
+def _grid_times(layout: _Layout, guess: SplineGuess) -> np.ndarray:
+    parts = [np.linspace(a, b, m, endpoint=False) for a, b, m in
+             zip(guess.knot_times_s[:-1], guess.knot_times_s[1:], layout.intervals, strict=True)]
+    return np.concatenate(parts + [guess.knot_times_s[-1:]])
+
+
+def _stage_of_grid(layout: _Layout) -> np.ndarray:
+    """Stage of each grid point (a shared node counts for the stage it starts; the last node
+    for the last stage)."""
+    return np.concatenate([layout.stage_of_interval, [layout.n_stages - 1]])
+
+
+def _piece_coefficients(curve: CubicSpline) -> np.ndarray:
+    """Per stage, the curve piece as a cubic in the normalised parameter σ ∈ [0, 1]: (12, N),
+    column-major (3, 4) with columns the powers σ^0 … σ^3."""
+    length = np.diff(curve.x)
+    c = curve.c  # (4, N, 3): highest power first, in the local parameter φ − φ_p
+    powers = np.stack([c[3], c[2] * length[:, None], c[1] * length[:, None] ** 2,
+                       c[0] * length[:, None] ** 3], axis=2)  # (N, 3, 4)
+    return powers.transpose(0, 2, 1).reshape(len(length), 12).T
+
+
+def _foot_parameters(curve: CubicSpline, points: np.ndarray, stage: np.ndarray) -> np.ndarray:
+    """Normalised foot-point parameter σ of each point on its stage's piece (dense search)."""
+    sigma = np.linspace(SIGMA_RANGE[0], SIGMA_RANGE[1], 301)
+    knots, length = curve.x[:-1], np.diff(curve.x)
+    out = np.empty(len(points))
+    for i, (p, s) in enumerate(zip(points, stage, strict=True)):
+        phi = knots[s] + sigma * length[s]
+        out[i] = sigma[np.argmin(np.sum((curve(phi, extrapolate=True) - p) ** 2, axis=1))]
+    return out
+
+
+def _make_layout(n_joints: int, intervals: np.ndarray) -> _Layout:
+    stage_of_interval = np.repeat(np.arange(intervals.size), intervals)
+    waypoint_index = np.concatenate([[0], np.cumsum(intervals)])
+    return _Layout(n_joints, int(intervals.sum()) + 1, int(intervals.size), intervals,
+                   stage_of_interval, waypoint_index)
+
+
+def _speed_masks(layout: _Layout, ramp_end_stages: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Grid masks: speed = v_d (``constrained``) and speed ≤ v_d (``ramp``)."""
+    k = layout.n_grid
+    constrained = np.zeros(k, dtype=bool)
+    ramp = np.zeros(k, dtype=bool)
+    if not ramp_end_stages:
+        constrained[1:k - 1] = True  # strict: all but the two rest nodes
+    else:
+        if layout.n_stages >= 3:  # interior stages, their boundary nodes included
+            constrained[layout.waypoint_index[1]:layout.waypoint_index[-2] + 1] = True
+        ramp[1:k - 1] = ~constrained[1:k - 1]
+    if not constrained.any():  # no constant-speed stage: v_d is not defined by the NLP
+        ramp[:] = False
+    return constrained, ramp
+
+
+def _intervals(intervals_per_stage: int | Sequence[int], n_stages: int) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(intervals_per_stage))
+    if arr.size == 1:
+        arr = np.full(n_stages, arr.item())
+    if arr.shape != (n_stages,) or not np.all(np.equal(np.mod(arr, 1), 0)) or np.any(arr < 1):
+        raise PlanningError(f"intervals_per_stage must be a positive int or {n_stages} positive "
+                            f"ints (one per stage), got {intervals_per_stage!r}")
+    return arr.astype(int)
+
+
+def _check_scalar(name: str, value: float, low: float, high: float) -> None:
+    if not (np.isfinite(value) and low < value <= high):
+        raise PlanningError(f"{name} must be in ({low}, {high}], got {value}")
+
+
+def _ipopt_options(exact_hessian: bool, tolerance: float, max_iterations: int,
+                   verbose: bool) -> dict:
+    return {
+        "ipopt.linear_solver": "mumps",
+        "ipopt.hessian_approximation": "exact" if exact_hessian else "limited-memory",
+        "ipopt.tol": tolerance,
+        "ipopt.constr_viol_tol": tolerance,
+        "ipopt.max_iter": max_iterations,
+        "ipopt.mu_strategy": "monotone",  # fewer iterations than "adaptive" here (measured)
+        "ipopt.print_level": 5 if verbose else 0,
+        "ipopt.sb": "yes",
+        "print_time": verbose,
+    }
+
+
+def _worst_violation(built: _Nlp, x: np.ndarray, g: np.ndarray) -> str:
+    """The constraint group with the largest violation at (x, g), for an error message."""
+    nlp = built.nlp
+    worst = ("none", 0.0, -1)
+    for group in nlp.groups:
+        sl = slice(group.start, group.stop)
+        viol = np.maximum(np.maximum(nlp.lbg[sl] - g[sl], g[sl] - nlp.ubg[sl]), 0.0)
+        if viol.size and viol.max() > worst[1]:
+            worst = (group.name, float(viol.max()), int(np.argmax(viol)) // group.rows_per_item)
+    bound = float(np.max(np.maximum(np.maximum(built.lbx - x, x - built.ubx), 0.0)))
+    if bound > worst[1]:
+        return f"most violated: variable bounds (by {bound:.3g})"
+    if worst[2] < 0:
+        return "no constraint is violated at the returned point"
+    return f"most violated constraint group: {worst[0]} (by {worst[1]:.3g}, item {worst[2]})"
+
+
+def _unpack(dyn: CasadiDynamics, layout: _Layout, x: np.ndarray, constrained: np.ndarray,
+            curve: CubicSpline, stats: SolverStats) -> OptimalTrajectory:
+    n, nz, k = layout.n_joints, layout.n_z, layout.n_grid
+    off = layout.offsets()
+    z_grid = x[off["z_grid"][0]:off["z_grid"][1]].reshape(k, nz)
+    z_mid = x[off["z_mid"][0]:off["z_mid"][1]].reshape(k - 1, nz)
+    dt = _DT_REF_S * x[off["dt"][0]:off["dt"][1]]
+    t_grid = np.concatenate([[0.0], np.cumsum(dt[layout.stage_of_interval])])
+    t_grid[layout.waypoint_index[1:]] = np.cumsum(dt * layout.intervals)
+
+    def torques(zz):
+        return np.asarray(dyn.rnea.map(zz.shape[0])(zz[:, :n].T, zz[:, n:2 * n].T,
+                                                     zz[:, 2 * n:].T)).T
+
+    speed = np.linalg.norm(np.asarray(dyn.tcp.map(k)(z_grid[:, :n].T, z_grid[:, n:2 * n].T)[2]),
+                           axis=0)
+    v_d = float(x[off["v_d"][0]]) if constrained.any() else float(speed.max())
+    traj = OptimalTrajectory(
+        speed_mps=v_d, stage_dt_s=dt, intervals_per_stage=layout.intervals.copy(),
+        t_grid=t_grid, q_grid=z_grid[:, :n], qd_grid=z_grid[:, n:2 * n],
+        qdd_grid=z_grid[:, 2 * n:], tau_grid=torques(z_grid), q_mid=z_mid[:, :n],
+        qd_mid=z_mid[:, n:2 * n], qdd_mid=z_mid[:, 2 * n:], tau_mid=torques(z_mid),
+        waypoint_index=layout.waypoint_index.copy(), speed_constrained=constrained.copy(),
+        tcp_speed_grid_mps=speed, max_path_deviation_m=np.nan, stats=stats)
+    q_dense = traj.sample(traj.dense_times(10)).q
+    p_dense = np.asarray(dyn.tcp.map(q_dense.shape[0])(q_dense.T, np.zeros_like(q_dense.T))[0]).T
+    deviation = float(np.max(distance_to_curve(curve, p_dense)))
+    return replace(traj, max_path_deviation_m=deviation)
+

@@ -1,0 +1,117 @@
+"""The default task: the paper's planned path on the blade, shipped as package data.
+
+waypoints (``waypoints.blade_waypoints``) → time-optimal trajectory (``planners``) →
+Cartesian path at v_d (Algorithm 1). Planning takes seconds, so the result ships in
+``surface_finish_env/data/<robot>_planned_task.npz``, written by
+``scripts/regenerate_planned_tasks.py``; ``tests/test_planned_task.py`` checks that it
+matches a fresh plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from planners.cartesian_path import ArcLengthPath
+from planners.robot import RobotModel, load_robot
+from surface_finish_env.task import FinishingTask, default_workpiece
+from surface_finish_env.waypoints import blade_waypoints
+
+DEFAULT_WAYPOINT_COUNT = 44
+DEFAULT_TORQUE_FRACTION = 0.7
+
+
+PATH_SOURCES = ("waypoints", "trajectory")
+
+
+@dataclass(frozen=True)
+class PlannedTaskData:
+    """What the env needs from a plan (world frame, SI).
+
+    Two path geometries, both at the optimizer's v_d:
+
+    - ``"waypoints"`` (default): Algorithm 1 on the TCP poses of the joint waypoints, which the
+      optimal trajectory passes exactly; it is the curve the planner's path tolerance refers
+      to (the optimal path stays within ``path_tolerance_m`` = 1 mm of it).
+    - ``"trajectory"``: Algorithm 1 on the paper's dense FK samples of the optimal trajectory
+      (eq. 12). Minimum time with constant speed makes that path nearly straight between
+      waypoints with a sharp turn at each (curvature ~100 1/m on the blade, against ~5 1/m for
+      the part itself): the paper's construction, kept for comparison, but not a path a tool
+      should be asked to follow at v_d.
+    """
+
+    robot: str
+    speed_mps: float  # v_d
+    trajectory_points_world: np.ndarray  # (M, 3) FK of the dense trajectory samples [m]
+    trajectory_axes_world: np.ndarray  # (M, 3) TCP z axes at those samples
+    waypoints_q: np.ndarray  # (N, 6) [rad]
+    duration_s: float  # of the optimal trajectory [s]
+    torque_fraction: float
+    max_path_deviation_m: float  # of the optimal path from the waypoint curve [m]
+
+    def task(self, path_source: str = "waypoints") -> FinishingTask:
+        """The finishing task with the path from ``path_source`` (``PATH_SOURCES``)."""
+        if path_source == "waypoints":
+            robot = load_robot(self.robot)
+            poses = [robot.tcp_pose(q) for q in self.waypoints_q]
+            points = np.array([T.translation for T in poses])
+            axes = np.array([T.rotation[:, 2] for T in poses])
+            n_segments = 20 * (len(points) - 1)
+        elif path_source == "trajectory":
+            points, axes = self.trajectory_points_world, self.trajectory_axes_world
+            n_segments = None
+        else:
+            raise ValueError(f"unknown path_source {path_source!r}; valid: {list(PATH_SOURCES)}")
+        path = ArcLengthPath.from_points(points, self.speed_mps, n_segments, axes)
+        return FinishingTask(path, self.waypoints_q[0].copy(), default_workpiece(self.robot),
+                             self.waypoints_q)
+
+    def save(self, file: str | Path) -> None:
+        np.savez_compressed(
+            file, robot=self.robot, speed_mps=self.speed_mps,
+            trajectory_points_world=self.trajectory_points_world,
+            trajectory_axes_world=self.trajectory_axes_world, waypoints_q=self.waypoints_q,
+            duration_s=self.duration_s, torque_fraction=self.torque_fraction,
+            max_path_deviation_m=self.max_path_deviation_m)
+
+    @classmethod
+    def load(cls, file: str | Path) -> PlannedTaskData:
+        with np.load(file) as d:
+            return cls(str(d["robot"]), float(d["speed_mps"]), d["trajectory_points_world"],
+                       d["trajectory_axes_world"], d["waypoints_q"], float(d["duration_s"]),
+                       float(d["torque_fraction"]), float(d["max_path_deviation_m"]))
+
+
+def shipped_task_file(robot_name: str) -> Path:
+    return Path(str(resources.files("surface_finish_env") / "data"
+                    / f"{robot_name}_planned_task.npz"))
+
+
+def planned_task(robot_name: str, path_source: str = "waypoints") -> FinishingTask:
+    """The shipped planned task of ``robot_name`` (no planning at run time)."""
+    file = shipped_task_file(robot_name)
+    if not file.is_file():
+        raise FileNotFoundError(
+            f"no shipped plan for {robot_name!r} at {file}; run "
+            "scripts/regenerate_planned_tasks.py")
+    return PlannedTaskData.load(file).task(path_source)
+
+
+def plan_blade_task(
+    robot: RobotModel, count: int = DEFAULT_WAYPOINT_COUNT,
+    torque_fraction: float = DEFAULT_TORQUE_FRACTION, **planner_options,
+):
+    """Plan the blade task from scratch: (PlannedTaskData, OptimalTrajectory)."""
+    from planners.trajectory_optimization import plan_time_optimal
+
+    waypoints = blade_waypoints(robot, count, default_workpiece(robot.name))
+    trajectory = plan_time_optimal(robot, waypoints.q, torque_fraction=torque_fraction,
+                                   **planner_options)
+    points, axes = trajectory.cartesian_samples(robot)
+    data = PlannedTaskData(robot.name, trajectory.speed_mps, points, axes, waypoints.q,
+                           trajectory.duration_s, torque_fraction,
+                           trajectory.max_path_deviation_m)
+    return data, trajectory

@@ -1,0 +1,175 @@
+"""The multi-stage time-optimal NLP (EQUATIONS.md §2) on small UR5 cases.
+
+Tolerances: IPOPT runs with tol = constr_viol_tol = 1e-8 on scaled constraints, so constraint
+residuals are ~1e-8 of their scale; fixed variables (waypoints, rest) are exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from planner_cases import ik_waypoints
+
+from planners.errors import PlanningError
+from planners.robot import load_robot
+from planners.trajectory import distance_to_curve, waypoint_curve
+from planners.trajectory_optimization import plan_time_optimal
+
+N_INTERVALS = 4
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("ur5")
+
+
+@pytest.fixture(scope="module")
+def waypoints(robot):
+    return ik_waypoints(robot, 4, scale=0.3)
+
+
+@pytest.fixture(scope="module")
+def solved(robot, waypoints):
+    return plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=False)
+
+
+def test_solver_statistics(solved):
+    stats = solved.stats
+    assert stats.success and stats.status == "Solve_Succeeded"
+    assert stats.iterations > 0 and stats.n_variables > 0 and stats.n_constraints > 0
+    assert stats.build_time_s > 0 and stats.solve_time_s > 0
+    assert solved.duration_s == pytest.approx(np.sum(solved.stage_dt_s * N_INTERVALS), rel=1e-12)
+
+
+def test_every_waypoint_passed_exactly_at_rest_ends(solved, waypoints):
+    np.testing.assert_allclose(solved.q_grid[solved.waypoint_index], waypoints, atol=1e-8)
+    np.testing.assert_array_equal(solved.waypoint_index, np.arange(4) * N_INTERVALS)
+    for k in (0, -1):
+        np.testing.assert_allclose(solved.qd_grid[k], 0.0, atol=1e-12)
+        np.testing.assert_allclose(solved.qdd_grid[k], 0.0, atol=1e-12)
+
+
+def test_bounds_respected_at_grid_points_and_midpoints(solved, robot):
+    tau_max = 0.7 * robot.effort_limits
+    for q, qd, qdd, tau in ((solved.q_grid, solved.qd_grid, solved.qdd_grid, solved.tau_grid),
+                            (solved.q_mid, solved.qd_mid, solved.qdd_mid, solved.tau_mid)):
+        assert np.all(q >= robot.position_lower - 1e-8) and np.all(q <= robot.position_upper + 1e-8)
+        assert np.all(np.abs(qd) <= robot.velocity_limits + 1e-8)
+        assert np.all(np.abs(qdd) <= robot.acceleration_limits + 1e-8)
+        assert np.all(np.abs(tau) <= tau_max * (1 + 1e-7))
+    assert np.all(solved.stage_dt_s >= 1e-4 - 1e-12) and np.all(solved.stage_dt_s <= 0.2 + 1e-12)
+
+
+def test_torques_are_inverse_dynamics(solved, robot):
+    data = robot.new_data()
+    for q, qd, qdd, tau in ((solved.q_grid, solved.qd_grid, solved.qdd_grid, solved.tau_grid),
+                            (solved.q_mid, solved.qd_mid, solved.qdd_mid, solved.tau_mid)):
+        expected = np.array([pin.rnea(robot.model, data, *x) for x in zip(q, qd, qdd,
+                                                                          strict=True)])
+        np.testing.assert_allclose(tau, expected, atol=1e-9)
+
+
+def test_constant_speed_where_imposed_and_below_on_end_stages(solved, robot):
+    mask = solved.speed_constrained
+    # Interior stage (stage 1 of 3) with its boundary nodes; the end stages ramp.
+    np.testing.assert_array_equal(np.flatnonzero(mask), np.arange(N_INTERVALS, 2 * N_INTERVALS + 1))
+    data = robot.new_data()
+    speed = np.array([np.linalg.norm(robot.tcp_jacobian_world(q, data)[:3] @ qd)
+                      for q, qd in zip(solved.q_grid, solved.qd_grid, strict=True)])
+    np.testing.assert_allclose(speed, solved.tcp_speed_grid_mps, atol=1e-12)
+    np.testing.assert_allclose(speed[mask], solved.speed_mps, atol=1e-7)
+    assert np.all(speed[~mask] <= solved.speed_mps + 1e-7)
+
+
+def test_collocation_defects_vanish(solved):
+    """The eq. 12 interpolant built from F alone reproduces the next node (Simpson, eq. 3) and
+    the midpoint states (Hermite condition) to solver tolerance."""
+    s = solved.sample(solved.t_grid)
+    np.testing.assert_allclose(s.q, solved.q_grid, atol=1e-8)
+    np.testing.assert_allclose(s.qd, solved.qd_grid, atol=1e-7)
+    mid = solved.sample(0.5 * (solved.t_grid[1:] + solved.t_grid[:-1]))
+    np.testing.assert_allclose(mid.q, solved.q_mid, atol=1e-8)
+    np.testing.assert_allclose(mid.qd, solved.qd_mid, atol=1e-7)
+    np.testing.assert_allclose(mid.qdd, solved.qdd_mid, atol=1e-12)
+
+
+def test_independent_integration_of_velocity(solved):
+    """Integrating the interpolated q̇ (the cubic built from q̈, eq. 12) by dense trapezoids
+    reaches the grid positions: the Simpson defect (eq. 3) makes the integral of that cubic
+    over each interval equal q_{k+1} − q_k. Trapezoid error ≤ T dt² max|q⃛| / 12 ≈ 1e-8 rad."""
+    t = solved.dense_times(400)
+    s = solved.sample(t)
+    q_int = s.q[0] + np.concatenate([np.zeros((1, 6)), np.cumsum(
+        0.5 * (s.qd[1:] + s.qd[:-1]) * np.diff(t)[:, None], axis=0)])
+    np.testing.assert_allclose(q_int[::400], solved.q_grid, atol=1e-7)
+
+
+def test_path_tolerance_holds_at_grid_points_and_midpoints(solved, robot, waypoints):
+    curve = waypoint_curve(np.array([robot.tcp_pose(q).translation for q in waypoints]))
+    points = np.array([robot.tcp_pose(q).translation
+                       for q in np.vstack([solved.q_grid, solved.q_mid])])
+    assert np.max(distance_to_curve(curve, points)) <= 1e-3 + 1e-8
+    assert solved.max_path_deviation_m >= np.max(distance_to_curve(curve, points)) - 1e-9
+
+
+def test_strict_speed_variant_is_slower_or_equal(solved, robot, waypoints):
+    strict = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS,
+                               ramp_end_stages=False, jit=False)
+    assert strict.speed_constrained[1:-1].all() and not strict.speed_constrained[[0, -1]].any()
+    assert strict.duration_s >= solved.duration_s - 1e-6
+
+
+def test_intervals_per_stage_sequence(robot, waypoints):
+    traj = plan_time_optimal(robot, waypoints, intervals_per_stage=[3, 4, 3],
+                             path_tolerance_m=None, jit=False)
+    np.testing.assert_array_equal(traj.waypoint_index, [0, 3, 7, 10])
+    np.testing.assert_allclose(traj.q_grid[traj.waypoint_index], waypoints, atol=1e-8)
+
+
+def test_single_joint_rest_to_rest_is_bang_bang(robot):
+    """One joint moving d = 0.4 rad with the acceleration bound active: T* = 2 sqrt(d / a).
+    The collocated q̈ is continuous and zero at the rest ends, so T_n exceeds T* by a
+    first-order error: measured 3.5 % at n = 10, halving with n."""
+    q0 = np.array([0.0, -1.5, 1.5, -1.5, -1.57, 0.0])
+    q1 = q0 + np.array([0.4, 0, 0, 0, 0, 0])
+    t_star = 2.0 * np.sqrt(0.4 / robot.acceleration_limits[0])
+    err = []
+    for n in (10, 20):
+        traj = plan_time_optimal(robot, np.array([q0, q1]), intervals_per_stage=n,
+                                 path_tolerance_m=None, jit=False)
+        err.append(traj.duration_s / t_star - 1.0)
+        assert np.max(np.abs(traj.qdd_grid[:, 0])) == pytest.approx(
+            robot.acceleration_limits[0], rel=1e-6)
+    assert 0.0 < err[0] < 0.05
+    assert 0.4 < err[1] / err[0] < 0.6
+
+
+@pytest.mark.parametrize(
+    ("mutate", "match"),
+    [
+        (lambda w: w[:, :5], r"shape"),
+        (lambda w: w[:1], r"shape"),
+        (lambda w: np.where(np.arange(w.size).reshape(w.shape) == 7, np.nan, w),
+         r"waypoint 1 joint shoulder_lift_joint is not finite"),
+        (lambda w: np.where(np.arange(w.size).reshape(w.shape) == 14, 3.5, w),
+         r"waypoint 2 joint elbow_joint = 3.5000 rad is above"),
+        (lambda w: np.vstack([w[:2], w[1:]]), r"waypoints 1 and 2 are repeated"),
+    ],
+)
+def test_bad_waypoints_raise(robot, waypoints, mutate, match):
+    with pytest.raises(PlanningError, match=match):
+        plan_time_optimal(robot, mutate(waypoints.copy()), intervals_per_stage=2, jit=False)
+
+
+def test_bad_options_raise(robot, waypoints):
+    with pytest.raises(PlanningError, match="intervals_per_stage"):
+        plan_time_optimal(robot, waypoints, intervals_per_stage=[3, 3], jit=False)
+    with pytest.raises(PlanningError, match="torque_fraction"):
+        plan_time_optimal(robot, waypoints, torque_fraction=1.5, jit=False)
+
+
+def test_infeasible_problem_names_status_and_constraint(robot, waypoints):
+    with pytest.raises(PlanningError, match=r"Infeasible_Problem_Detected.*torque bound"):
+        plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS,
+                          torque_fraction=0.01, jit=False)
