@@ -23,15 +23,13 @@ import numpy as np
 import pinocchio as pin
 
 from planners.cartesian_path import ArcLengthPath
+from planners.controller.base import PathControllerBase
 from planners.controller.command import ControlCommand
-from planners.controller.force import ImpedanceForceControl
 from planners.controller.gains import ControllerGains
 from planners.controller.joint_velocity import joint_velocity_command
 from planners.controller.orientation import velocity_direction_angles, wrap_angle
-from planners.controller.path_evaluator import PathEvaluator
-from planners.controller.tcp_state import checked_configuration, tcp_state
+from planners.controller.tcp_state import tcp_state
 from planners.controller.tool_axis import tool_axis_roll_error
-from planners.controller.travel_gate import TravelGate
 from planners.robot import RobotModel
 
 
@@ -50,7 +48,7 @@ class NaiveGains:
                 raise ValueError(f"NaiveGains.{name} must be finite and >= 0, got {value}")
 
 
-class NaiveController:
+class NaiveController(PathControllerBase):
     """Nearest-point P tracking + eq. 33 force loop; same interface as the paper's controller.
 
     Args: as ``PathFollowingController``, plus ``naive_gains`` (``NaiveGains``). From ``gains``
@@ -67,55 +65,14 @@ class NaiveController:
         hold_tool_axis: bool = True,
         naive_gains: NaiveGains = NaiveGains(),  # noqa: B008 - frozen, immutable
     ) -> None:
-        if not (isfinite(force_target_N) and force_target_N >= 0.0):
-            raise ValueError(f"force_target_N must be finite and >= 0, got {force_target_N}")
-        if hold_tool_axis and path.tool_axis_spline is None:
-            raise ValueError("hold_tool_axis needs a path built with tool_axes_world")
-        self.robot = robot
-        self.path = path
-        self.gains = gains
+        super().__init__(robot, path, gains, force_target_N, hold_tool_axis)
         self.naive_gains = naive_gains
-        self.force_target_N = float(force_target_N)
-        self.hold_tool_axis = bool(hold_tool_axis)
-        self._data = robot.model.createData()
-        self._evaluator = PathEvaluator(path)
-        self._speed = float(path.speed_mps)
-        self._travel = TravelGate(gains.travel_ramp_s, gains.travel_force_fraction,
-                                  force_target_N)
-        self._window_s = gains.projection_window_m / self._speed
-        self._force = ImpedanceForceControl(
-            gains.k_fp, gains.k_fd, force_target_N, gains.force_integral_limit_N_s,
-            gains.force_integral_band_N)
-        self._limits = np.asarray(robot.velocity_limits, dtype=float)
-        self._scaled_arc_length: float | None = None
-        self._done = False
-
-    @property
-    def scaled_arc_length(self) -> float | None:
-        return self._scaled_arc_length
-
-    def reset(self, q: np.ndarray) -> None:
-        """Start at ``q`` [rad]: s̄_c from the whole-path projection; zero the force integrator."""
-        q = checked_configuration(q, self.robot.nq)
-        state = tcp_state(self.robot, self._data, q)
-        coarse = self.path.project(state.p_world).scaled_arc_length  # whole path (eq. 20)
-        self._scaled_arc_length = self._evaluator.project_local(
-            state.p_world, coarse, self._window_s)  # polished on the spline itself
-        self._force.reset()
-        self._travel.reset()
-        self._done = False
 
     def command(
         self, q: np.ndarray, normal_force_N: float, in_contact: bool, dt: float
     ) -> ControlCommand:
         """Joint-velocity command; arguments as ``PathFollowingController.command``."""
-        if self._scaled_arc_length is None:
-            raise RuntimeError("call reset(q) before command()")
-        q = checked_configuration(q, self.robot.nq)
-        if not isfinite(normal_force_N):
-            raise ValueError(f"normal_force_N must be finite, got {normal_force_N}")
-        if not (isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be positive and finite, got {dt}")
+        q = self._checked_inputs(q, normal_force_N, dt)
         g, ng = self.gains, self.naive_gains
         state = tcp_state(self.robot, self._data, q)
         R = state.R_world_tool
@@ -129,12 +86,7 @@ class NaiveController:
         if s >= self._evaluator.duration_s:
             self._done = True
         if self._done:
-            v_f = -g.lift_off_speed_mps if normal_distance < g.lift_off_height_m else 0.0
-            twist = np.array((0.0, 0.0, v_f, 0.0, 0.0, 0.0))
-            sol = joint_velocity_command(state.jacobian_tool, twist, self._limits,
-                                         g.sigma_threshold, g.damping_max)
-            return ControlCommand(sol.joint_velocity, s, dc, 0.0, 0.0, 0.0, v_f,
-                                  normal_distance, sol.sigma_min, sol.velocity_scale, True)
+            return self._lift_off(state, s, dc, normal_distance)
 
         t = sample.tangent_world
         y_d = t / sqrt(float(t @ t))

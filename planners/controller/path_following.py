@@ -20,15 +20,15 @@ off along -Z at ``lift_off_speed_mps`` until ``lift_off_height_m`` above the pla
 
 from __future__ import annotations
 
-from math import isfinite, sqrt
+from math import sqrt
 
 import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
 from planners.controller.approach import approach_speed
+from planners.controller.base import PathControllerBase
 from planners.controller.command import ControlCommand
 from planners.controller.converging_path import converging_path_state
-from planners.controller.force import ImpedanceForceControl
 from planners.controller.gains import ControllerGains
 from planners.controller.joint_velocity import joint_velocity_command, tool_twist
 from planners.controller.orientation import (
@@ -37,8 +37,7 @@ from planners.controller.orientation import (
     orientation_feedforward,
     velocity_direction_angles,
 )
-from planners.controller.path_evaluator import PathEvaluator
-from planners.controller.tcp_state import TcpState, checked_configuration, tcp_state
+from planners.controller.tcp_state import tcp_state
 from planners.controller.tool_axis import (
     ToolAxisHold,
     ToolAxisReference,
@@ -46,13 +45,10 @@ from planners.controller.tool_axis import (
     replace_roll_rate,
     tool_axis_roll_error,
 )
-from planners.controller.travel_gate import TravelGate
 from planners.robot import RobotModel
 
-_ZERO3 = np.zeros(3)
 
-
-class PathFollowingController:
+class PathFollowingController(PathControllerBase):
     """Converging-path orientation control + impedance force control (Wen & Pagilla 2021).
 
     Args:
@@ -74,49 +70,17 @@ class PathFollowingController:
         force_target_N: float = 10.0,
         hold_tool_axis: bool = True,
     ) -> None:
-        if not (isfinite(force_target_N) and force_target_N >= 0.0):
-            raise ValueError(f"force_target_N must be finite and >= 0, got {force_target_N}")
-        if hold_tool_axis and path.tool_axis_spline is None:
-            raise ValueError("hold_tool_axis needs a path built with tool_axes_world")
-        self.robot = robot
-        self.path = path
-        self.gains = gains
-        self.force_target_N = float(force_target_N)
-        self.hold_tool_axis = bool(hold_tool_axis)
-        self._data = robot.model.createData()
-        self._evaluator = PathEvaluator(path)
-        self._speed = float(path.speed_mps)
-        self._travel = TravelGate(gains.travel_ramp_s, gains.travel_force_fraction,
-                                  force_target_N)
-        self._window_s = gains.projection_window_m / self._speed
+        super().__init__(robot, path, gains, force_target_N, hold_tool_axis)
         self._pid = OrientationPID(
             (gains.k_p1, gains.k_p2), (gains.k_d1, gains.k_d2), (gains.k_i1, gains.k_i2),
             gains.orientation_integral_limit)
         self._axis_hold = ToolAxisHold(gains.k_p_axis, gains.k_i_axis, gains.axis_integral_limit)
-        self._force = ImpedanceForceControl(
-            gains.k_fp, gains.k_fd, force_target_N, gains.force_integral_limit_N_s,
-            gains.force_integral_band_N)
-        self._limits = np.asarray(robot.velocity_limits, dtype=float)
-        self._scaled_arc_length: float | None = None
-        self._done = False
-
-    @property
-    def scaled_arc_length(self) -> float | None:
-        """s̄_c of the last reference [s] (``None`` before ``reset``)."""
-        return self._scaled_arc_length
 
     def reset(self, q: np.ndarray) -> None:
         """Start at ``q`` [rad]: s̄_c from the TCP projected on the whole path; zero integrators."""
-        q = checked_configuration(q, self.robot.nq)
-        state = tcp_state(self.robot, self._data, q)
-        coarse = self.path.project(state.p_world).scaled_arc_length  # whole path (eq. 20)
-        self._scaled_arc_length = self._evaluator.project_local(
-            state.p_world, coarse, self._window_s)  # polished on the spline itself
+        super().reset(q)
         self._pid.reset()
         self._axis_hold.reset()
-        self._force.reset()
-        self._travel.reset()
-        self._done = False
 
     def command(
         self, q: np.ndarray, normal_force_N: float, in_contact: bool, dt: float
@@ -129,13 +93,7 @@ class PathFollowingController:
             in_contact: whether the tool touches the workpiece (selects eq. 33 or approach).
             dt: control period [s] (integrators and the error-rate difference).
         """
-        if self._scaled_arc_length is None:
-            raise RuntimeError("call reset(q) before command()")
-        q = checked_configuration(q, self.robot.nq)
-        if not isfinite(normal_force_N):
-            raise ValueError(f"normal_force_N must be finite, got {normal_force_N}")
-        if not (isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be positive and finite, got {dt}")
+        q = self._checked_inputs(q, normal_force_N, dt)
         g = self.gains
         state = tcp_state(self.robot, self._data, q)
         R = state.R_world_tool
@@ -194,13 +152,3 @@ class PathFollowingController:
             velocity_scale=solution.velocity_scale,
             done=False,
         )
-
-    def _lift_off(
-        self, state: TcpState, s: float, dc_world: np.ndarray, normal_distance: float
-    ) -> ControlCommand:
-        g = self.gains
-        v_f = -g.lift_off_speed_mps if normal_distance < g.lift_off_height_m else 0.0
-        solution = joint_velocity_command(state.jacobian_tool, tool_twist(_ZERO3, 0.0, v_f),
-                                          self._limits, g.sigma_threshold, g.damping_max)
-        return ControlCommand(solution.joint_velocity, s, dc_world, 0.0, 0.0, 0.0, v_f,
-                              normal_distance, solution.sigma_min, solution.velocity_scale, True)
