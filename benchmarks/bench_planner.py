@@ -1,7 +1,7 @@
 """Benchmark of the multi-stage time-optimal planner (EQUATIONS.md §2).
 
-For 44 UR10 waypoints (the blade path of ``surface_finish_env.waypoints`` when importable, else
-an IK'd test curve) and 7 UR5 waypoints:
+For the task's waypoints (``surface_finish_env.waypoints.blade_waypoints``): 44 on the UR10's
+blade and 7 on the UR5's:
 
 1. build time, IPOPT iterations, solve wall, total wall, v_d;
 2. peer: the largest constant tool speed on the FIXED clamped cubic joint spline through the
@@ -62,37 +62,12 @@ class BenchRow:
 
 # --- waypoints -----------------------------------------------------------------------------
 
-def own_waypoints(robot: RobotModel, count: int, scale: float,
-                  centre: tuple[float, float, float]) -> np.ndarray:
-    """IK (damped least squares) of a ~0.49 m weaving curve, tool z down, y along travel."""
-    u = np.linspace(0.0, 1.0, count)
-    pts = np.asarray(centre) + scale * np.stack(
-        [0.06 * np.sin(1.5 * np.pi * u), -0.22 + 0.44 * u, 0.035 * np.cos(2 * np.pi * u)], 1)
-    tan = np.stack([0.09 * np.pi * np.cos(1.5 * np.pi * u), np.full_like(u, 0.44),
-                    -0.07 * np.pi * np.sin(2 * np.pi * u)], 1)
-    data, q, out = robot.new_data(), np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.0]), []
-    z = np.array([0.0, 0.0, -1.0])
-    for p, t in zip(pts, tan, strict=True):
-        y = t - (t @ z) * z
-        y /= np.linalg.norm(y)
-        target = pin.SE3(np.column_stack([np.cross(y, z), y, z]), p)
-        for _ in range(200):
-            pin.framesForwardKinematics(robot.model, data, q)
-            err = pin.log6(data.oMf[robot.tcp_frame_id].actInv(target)).vector
-            if np.linalg.norm(err) < 1e-12:
-                break
-            jac = pin.computeFrameJacobian(robot.model, data, q, robot.tcp_frame_id, pin.LOCAL)
-            q = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-10 * np.eye(6), err)
-        out.append(q.copy())
-    return np.array(out)
+def blade_case(robot: RobotModel, count: int) -> tuple[str, np.ndarray]:
+    """The task's waypoints: ``count`` points of the finishing path on the blade."""
+    from surface_finish_env.task import default_workpiece
+    from surface_finish_env.waypoints import blade_waypoints
 
-
-def ur10_waypoints(robot: RobotModel) -> tuple[str, np.ndarray]:
-    try:
-        from surface_finish_env.waypoints import blade_waypoints
-    except ImportError:
-        return "ur10 test curve", own_waypoints(robot, 44, 1.0, (0.85, 0.0, 0.085))
-    return "ur10 blade", blade_waypoints(robot, 44).q
+    return f"{robot.name} blade", blade_waypoints(robot, count, default_workpiece(robot.name)).q
 
 
 # --- peer: constant tool speed on the fixed joint spline -----------------------------------
@@ -225,10 +200,11 @@ def main(argv: list[str] | None = None) -> int:
     cases = []
     if not args.quick:
         ur10 = load_robot("ur10")
-        name, wp = ur10_waypoints(ur10)
+        name, wp = blade_case(ur10, 44)
         cases.append((name, ur10, wp))
     ur5 = load_robot("ur5")
-    cases.append(("ur5 test curve", ur5, own_waypoints(ur5, 7, 0.6, (0.5, 0.0, 0.1))))
+    name, wp = blade_case(ur5, 7)
+    cases.append((name, ur5, wp))
     rows = [run_case(*c) for c in cases]
     header = (f"{'case':16s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} {'solve':>6s} "
               f"{'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} {'tau_x':>7s} "

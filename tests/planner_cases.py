@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from planners.inverse_kinematics import solve_tcp_ik
+
 SEED_Q = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.0])
 
 
@@ -41,19 +43,13 @@ def tool_poses(count: int, scale: float, centre: tuple[float, float, float]) -> 
 
 
 def ik_waypoints(robot, count: int, scale: float = 1.0) -> np.ndarray:
-    """Joint waypoints (count, 6) [rad] by damped least squares IK, each seeded by the last."""
-    data = robot.new_data()
+    """Joint waypoints (count, 6) [rad] by ``solve_tcp_ik``, each seeded by the last."""
     q = SEED_Q.copy()
     out = []
     for target in tool_poses(count, scale, CENTRES[robot.name]):
-        for _ in range(200):
-            pin.framesForwardKinematics(robot.model, data, q)
-            err = pin.log6(data.oMf[robot.tcp_frame_id].actInv(target)).vector
-            if np.linalg.norm(err) < 1e-12:
-                break
-            jac = pin.computeFrameJacobian(robot.model, data, q, robot.tcp_frame_id, pin.LOCAL)
-            q = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-10 * np.eye(6), err)
-        else:
-            raise RuntimeError(f"IK did not converge: residual {np.linalg.norm(err):.2e}")
+        result = solve_tcp_ik(robot, target, q, max_iterations=400, tolerance=1e-12)
+        if result.position_error_m > 1e-9:
+            raise RuntimeError(f"IK did not converge: residual {result.position_error_m:.2e} m")
+        q = result.q
         out.append(q.copy())
     return np.array(out)
