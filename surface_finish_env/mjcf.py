@@ -155,9 +155,9 @@ def build_model(
     tool_body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                        size=[tool.spindle_radius_m, 0.5 * tool.spindle_length_m, 0.0],
                        pos=[0.0, 0.0, 0.5 * tool.spindle_length_m], contype=0, conaffinity=0,
-                       group=1, mass=0.0, rgba=[0.2, 0.25, 0.3, 1.0])
+                       group=1, mass=0.0, rgba=[0.2, 0.25, 0.3, 0.35])  # see the pad
     tool_body.add_camera(name=TOOL_CAMERA, **_look_at(
-        eye=np.array([-0.12, 0.16, 0.03]), target=np.array([0.0, 0.0, tool.spindle_length_m]),
+        eye=np.array([-0.1, 0.14, 0.1]), target=np.array([0.0, 0.0, tool.spindle_length_m]),
         up=np.array([0.0, 0.0, -1.0])), fovy=45.0)
     pad_body = tool_body.add_body(name=PAD_BODY)
     _set_inertia(pad_body, tool.pad_inertia_tool0())
