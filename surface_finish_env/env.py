@@ -14,7 +14,11 @@ from gymnasium import spaces
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.robot import ROBOT_URDFS, RobotModel, ToolSpec, load_robot
 from surface_finish_env import mjcf
-from surface_finish_env.force_sensing import SecondOrderLowPass, compensated_normal_force
+from surface_finish_env.force_sensing import (
+    GRAVITY_MPS2,
+    SecondOrderLowPass,
+    compensated_normal_force,
+)
 from surface_finish_env.planned_task import planned_task
 from surface_finish_env.task import FinishingTask, spline_task
 from surface_finish_env.tool_friction import tool_friction
@@ -220,6 +224,7 @@ class SurfaceFinishEnv(gym.Env):
         m = self.model
         self._velocity_limits = self.robot.velocity_limits.copy()
         self._tool_mass_kg = self.robot.tool.total_mass_kg
+        self._tool_weight_N = self._tool_mass_kg * GRAVITY_MPS2
         self._site_sensor = m.site(mjcf.SENSOR_SITE).id
         self._site_tip = m.site(mjcf.PAD_TIP_SITE).id
         self._body_pad = m.body(mjcf.PAD_BODY).id
@@ -287,18 +292,17 @@ class SurfaceFinishEnv(gym.Env):
             ncon_before = d.ncon
             mujoco.mj_step(m, d)  # site_xpos, ncon: of the state this substep started from
             self._sample_force()  # the F/T sensor runs at the physics rate
-            tip_now = tip.copy()
             if d.ncon > 0:
                 if (ncon_before == 0 and onset_velocity is None
                         and self._time_in_flight >= self.landing_debounce_s):
                     # A landing: the pad tip's velocity along the normal, towards the part,
                     # over the substep before the touch (not the glide's contact flicker).
-                    onset_velocity = float((self._tip_previous - tip_now)
+                    onset_velocity = float((self._tip_previous - tip)
                                            @ self._surface.normal_world / h)
                 self._time_in_flight = 0.0
             else:
                 self._time_in_flight += h
-            self._tip_previous = tip_now
+                self._tip_previous = tip.copy()  # in flight: for the touch-down velocity
         mujoco.mj_kinematics(m, d)
         self._update_path_state()
         normal_force, in_contact = self._contact_normal_force()
@@ -377,10 +381,12 @@ class SurfaceFinishEnv(gym.Env):
     def _sample_force(self) -> None:
         """One F/T sample, gravity-compensated along the tool axis [N], into both filters:
         with the configured bias and noise (what the robot measures) and without."""
-        f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
+        # compensated_normal_force(), inlined: this runs at every physics step
+        f = float(self._sensor_force[2]) - self._tool_weight_N * float(self._R_world_sensor[2, 2])
         self._clean_filter(f)
-        self._lagged_force += self._lag_alpha * (f - self._lagged_force)  # sensor lag
-        f = self._lagged_force
+        if self._lag_alpha < 1.0:
+            self._lagged_force += self._lag_alpha * (f - self._lagged_force)  # sensor lag
+            f = self._lagged_force
         if self.force_noise_std_N > 0.0:
             f += self.force_noise_std_N * float(self.np_random.standard_normal())
         self._filter(f + self._force_bias)
@@ -461,6 +467,7 @@ class SurfaceFinishEnv(gym.Env):
         self._tip_world = tip  # a fresh copy each step: safe to hand out in info
         self._error_path = np.array([ex * tx + ey * ty + ez * tz, ex * sx + ey * sy + ez * sz,
                                      ex * ax + ey * ay + ez * az])
+        self._path_error_m = math.sqrt(ex * ex + ey * ey + ez * ez)
         R = self._R_world_sensor
         zx, zy, zz = float(R[0, 2]), float(R[1, 2]), float(R[2, 2])
         self._z_tool = np.array([zx, zy, zz])
@@ -488,10 +495,11 @@ class SurfaceFinishEnv(gym.Env):
         v_d = self.task.path.speed_mps
         errors = {
             "force": (normal_force - self.force_target_N) / self.force_target_N,
-            "path": float(np.linalg.norm(self._error_path)) / self.path_error_scale_m,
+            "path": self._path_error_m / self.path_error_scale_m,
             "speed": (self._path_speed - v_d) / v_d,
             "alignment": self._tool_axis_error_rad / self.alignment_scale_rad,
-            "smoothness": float(np.linalg.norm(action - self._prev_action)),
+            "smoothness": math.sqrt(float(np.dot(action - self._prev_action,
+                                                 action - self._prev_action))),
         }
         info = {f"reward_{k}": -self.weights[k] * min(e * e, 10.0) for k, e in errors.items()}
         return sum(info.values()), info
@@ -516,7 +524,7 @@ class SurfaceFinishEnv(gym.Env):
             "normal_force_N": float(normal_force),
             "measured_normal_force_N": float(self._filter.output),
             "filtered_normal_force_N": float(self._clean_filter.output),
-            "path_error_m": float(np.linalg.norm(self._error_path)),
+            "path_error_m": self._path_error_m,
             "speed_mps": self._path_speed,
             "progress": self._s_bar / self._duration_s,
             "scaled_arc_length_s": self._s_bar,

@@ -16,6 +16,8 @@ the spindle motor balances and the flange sensor reads.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from surface_finish_env.mjcf import ContactParameters
@@ -30,8 +32,9 @@ def tool_friction(
     mu = contact.friction_coefficient
     a = contact.contact_spot_radius_m
     omega_a = contact.spindle_speed_rad_s * a
-    speed = float(np.linalg.norm(tangential_velocity_world))
+    v = np.asarray(tangential_velocity_world, dtype=float)
+    speed = math.sqrt(float(v @ v))
     scale = max(omega_a, speed, 1e-9)
-    force = -mu * normal_force_N / scale * np.asarray(tangential_velocity_world)
+    force = -mu * normal_force_N / scale * v
     torque = -(2.0 / 3.0) * mu * normal_force_N * a if contact.spindle_speed_rad_s > 0 else 0.0
     return force, torque
