@@ -49,7 +49,11 @@ class ControllerPolicy:
     def predict(
         self, observation: np.ndarray, state: Any = None,
         episode_start: np.ndarray | None = None, deterministic: bool = True,
+        force_offset_N: float = 0.0,
     ) -> tuple[np.ndarray, Any]:
+        """SB3's protocol. ``force_offset_N`` [N] shifts the force setpoint (the controller
+        regulates the reading minus the offset to f_d); contact detection keeps using the raw
+        reading. A residual agent acts through it."""
         obs = np.asarray(observation, dtype=float)
         batched = obs.ndim == 2
         obs = obs.reshape(-1, obs.shape[-1])
@@ -66,8 +70,8 @@ class ControllerPolicy:
                 self._controllers[i] = self._controllers[i] or self._make_controller()
                 self._controllers[i].reset(q)
             force = float(obs[i, _FORCE][0])
-            command = self._controllers[i].command(q, force, force > self.contact_threshold_N,
-                                                   self.dt)
+            command = self._controllers[i].command(q, force - force_offset_N,
+                                                   force > self.contact_threshold_N, self.dt)
             self.last_commands.append(command)
             actions[i] = np.clip(command.joint_velocity / self._velocity_limits, -1.0, 1.0)
         return (actions if batched else actions[0]), state

@@ -80,8 +80,9 @@ class SurfaceFinishEnv(gym.Env):
 
     ## Rewards
     ``reward = sum of info["reward_<term>"]`` for the terms of ``REWARD_TERMS``, each
-    ``-weight * min(x^2, 10)`` with x a normalized error: force (true contact normal force -
-    target) / target; path: position error / ``path_error_scale_m``; speed: (path speed - v_d)
+    ``-weight * min(x^2, 10)`` with x a normalized error: force (the part's normal force,
+    through the sensor's 70 Hz filter but without its noise and bias, - target) / target;
+    path: position error / ``path_error_scale_m``; speed: (path speed - v_d)
     / v_d; alignment: tool-axis angle to the true surface normal / ``alignment_scale_rad``;
     smoothness: |action - previous action|.
 
@@ -308,7 +309,7 @@ class SurfaceFinishEnv(gym.Env):
         normal_force, in_contact = self._contact_normal_force()
         self._normal_force, self._in_contact = normal_force, in_contact
         self._time_off_contact = 0.0 if in_contact else self._time_off_contact + self.dt
-        reward, reward_info = self._get_reward(action, normal_force)
+        reward, reward_info = self._get_reward(action, self._clean_filter.output)
         reason = self._termination_reason(normal_force)
         terminated = reason is not None
         truncated = not terminated and d.time >= self.time_limit_s - 1e-9

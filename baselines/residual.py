@@ -1,0 +1,368 @@
+"""Residual RL on top of a model-based controller: the wrapper, the policy, saving and loading.
+
+The agent does not command the robot directly: it corrects the base controller's command
+(``reference_policy`` by default, or ``naive_policy``) in the tool frame.
+
+## Residual action
+``Box(-1, 1, (7,), float32)``, ``RESIDUAL_ACTION_LAYOUT``, each entry times its scale of
+``ResidualSettings``:
+
+- ``force_offset``: a_0 · ``force_scale_N`` [N] is the target of Δf, the offset added to the
+  force setpoint; Δf follows it through a first-order low-pass of ``force_offset_time_constant_s``
+  (a setpoint moves slower than the force loop; the policy's step-to-step jitter would otherwise
+  become force ripple; 0: no filter). Δf is applied by subtracting it from the force reading the
+  base controller gets from the observation, so the controller presses until reading = f_d + Δf
+  (its integrator holds the new setpoint). It acts from the next control step on (the base
+  command of this step has been computed when the agent acts: it is part of the agent's
+  observation). The contact threshold of the controller (reading > 1 N) is shifted alike.
+- ``tool_twist``: a_1:4 · ``linear_scale_mps`` [m/s] and a_4:7 · ``angular_scale_rad_s``
+  [rad/s], a twist ΔV = [v; ω] in the TCP (tool) frame, mapped to joint velocities through the
+  tool Jacobian at the observed q: Δq̇ = J_t(q)⁻¹ ΔV (damped near singularities as the
+  controller does), added to the base command. A scale of 0 switches a channel off.
+
+The env action is ``clip(base_action + Δq̇ / velocity_limits, -1, 1)``. A zero residual is the
+base controller exactly.
+
+## Agent observation
+``Box(-inf, inf, (35,), float32)``: the env observation (28, ``OBSERVATION_LAYOUT``), the base
+controller's normalized joint-velocity command for this step (6), and the force offset Δf it
+was computed with (the filter's state), divided by ``force_scale_N`` (1; 0 when off).
+
+## Reward
+The env's reward plus two documented shaping terms, both 0 by default (the default reward is
+the env's exactly): ``reward_force_shaping = (force_reward_scale - 1) · reward_force`` (the
+env's force term scaled: with the default weights a 1 N force error costs 0.01 per step while
+the registration error's path term, which the agent can hardly change, costs ~1, so the force
+signal drowns without it) and ``reward_residual = -residual_penalty · |a|²``. ``info`` also
+carries ``return_<term>``: each reward term summed over the episode so far (what
+``Monitor(info_keywords=...)`` logs at episode end).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from planners.controller import ControllerGains
+from planners.controller.joint_velocity import damped_inverse_solve
+from planners.controller.tcp_state import tcp_state
+from surface_finish_env.env import (
+    OBSERVATION_SIZE,
+    OBSERVATION_SLICES,
+    REWARD_TERMS,
+    SurfaceFinishEnv,
+)
+
+BASE_POLICIES = ("reference", "naive")
+RESIDUAL_ACTION_LAYOUT = (("force_offset", 1), ("tool_linear_velocity", 3),
+                          ("tool_angular_velocity", 3))
+RESIDUAL_ACTION_SIZE = 7
+AGENT_OBSERVATION_SIZE = OBSERVATION_SIZE + 6 + 1
+RESIDUAL_REWARD_TERMS = (*REWARD_TERMS, "force_shaping", "residual")
+CONFIG_FILE = "residual.json"
+MODEL_FILE = "model.zip"
+NORMALIZATION_FILE = "vecnormalize.pkl"
+FORMAT_VERSION = 1
+
+_Q = OBSERVATION_SLICES["joint_position_rad"]
+_FORCE = OBSERVATION_SLICES["normal_force_N"]
+
+
+@dataclass(frozen=True)
+class ResidualSettings:
+    """What the residual agent may change, and by how much at full action (SI units)."""
+
+    base: str = "reference"  # base controller: one of BASE_POLICIES
+    force_scale_N: float = 2.0  # |Δf| at |a_0| = 1 [N]
+    force_offset_time_constant_s: float = 0.1  # low-pass of Δf towards a_0 · scale [s]
+    linear_scale_mps: float = 0.005  # tool-frame linear velocity at |a| = 1 [m/s]
+    angular_scale_rad_s: float = 0.05  # tool-frame angular velocity at |a| = 1 [rad/s]
+    force_reward_scale: float = 1.0  # multiplies the env's force reward term (1: unshaped)
+    residual_penalty: float = 0.0  # weight of -|a|² in the reward (0: the env reward)
+
+    def __post_init__(self) -> None:
+        if self.base not in BASE_POLICIES:
+            raise ValueError(f"unknown base policy {self.base!r}; valid: {list(BASE_POLICIES)}")
+        for name in ("force_scale_N", "force_offset_time_constant_s", "linear_scale_mps",
+                     "angular_scale_rad_s", "force_reward_scale", "residual_penalty"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+
+    @property
+    def twist_scale(self) -> np.ndarray:
+        """Per-component scale of the tool twist [v; ω] (6,) [m/s, rad/s]."""
+        return np.repeat([self.linear_scale_mps, self.angular_scale_rad_s], 3)
+
+
+def make_base_policy(env: SurfaceFinishEnv, base: str):
+    """The base controller ``base`` (one of ``BASE_POLICIES``) on ``env``."""
+    from baselines.policies import naive_policy, reference_policy
+
+    if base not in BASE_POLICIES:
+        raise ValueError(f"unknown base policy {base!r}; valid: {list(BASE_POLICIES)}")
+    return reference_policy(env) if base == "reference" else naive_policy(env)
+
+
+class ResidualComposer:
+    """Adds a residual action to the base controller's command, one env at a time.
+
+    The state is the base controller's and the force offset of the last residual; the same
+    object drives the training wrapper and the loaded policy, so both compute the same actions.
+    Call ``start(obs)`` after ``env.reset``, then per step ``compose(residual)`` -> env action
+    and ``advance(next_obs)`` -> next agent observation.
+    """
+
+    def __init__(self, env: SurfaceFinishEnv, settings: ResidualSettings) -> None:
+        self.settings = settings
+        self.robot = env.robot
+        self.base = make_base_policy(env, settings.base)
+        self._data = env.robot.new_data()
+        self._limits = np.asarray(env.robot.velocity_limits, dtype=float)
+        tau = settings.force_offset_time_constant_s
+        self._offset_alpha = 1.0 if tau == 0.0 else 1.0 - float(np.exp(-env.dt / tau))
+        gains = ControllerGains()
+        self._sigma_threshold, self._damping_max = gains.sigma_threshold, gains.damping_max
+        self._q = np.zeros(6)
+        self.base_action = np.zeros(6, dtype=np.float32)
+        self.force_offset_N = 0.0
+
+    def start(self, observation: np.ndarray) -> np.ndarray:
+        """New episode at ``observation`` (env obs): reset the base, zero Δf; agent obs."""
+        self.force_offset_N = 0.0
+        return self._observe(observation, episode_start=True)
+
+    def advance(self, observation: np.ndarray) -> np.ndarray:
+        """Next step at ``observation``: the base command with the current Δf; agent obs."""
+        return self._observe(observation, episode_start=False)
+
+    def compose(self, residual: np.ndarray) -> np.ndarray:
+        """Env action (6,) float32 for this step from the residual (7,) in [-1, 1] (clipped);
+        sets the force offset for the next step."""
+        r = np.clip(np.asarray(residual, dtype=float).reshape(RESIDUAL_ACTION_SIZE), -1.0, 1.0)
+        if not np.all(np.isfinite(r)):
+            raise ValueError(f"residual action must be finite, got {residual}")
+        s = self.settings
+        action = self.base_action.astype(float)
+        twist_tool = r[1:] * s.twist_scale
+        if np.any(twist_tool != 0.0):
+            jacobian = tcp_state(self.robot, self._data, self._q).jacobian_tool
+            qd, _, _ = damped_inverse_solve(jacobian, twist_tool, self._sigma_threshold,
+                                            self._damping_max)
+            action = action + qd / self._limits
+        target = float(r[0] * s.force_scale_N)
+        self.force_offset_N += self._offset_alpha * (target - self.force_offset_N)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+    def _observe(self, observation: np.ndarray, episode_start: bool) -> np.ndarray:
+        obs = np.asarray(observation, dtype=np.float32).reshape(OBSERVATION_SIZE)
+        self._q = obs[_Q].astype(float)
+        if np.all(np.isfinite(obs)):
+            reading = obs.astype(float)  # the float64 values the controller would read
+            action, _ = self.base.predict(reading, episode_start=np.array([episode_start]),
+                                          force_offset_N=self.force_offset_N)
+            self.base_action = np.asarray(action, dtype=np.float32)
+        else:  # a diverged simulation's last observation: nothing to control
+            self.base_action = np.zeros(6, dtype=np.float32)
+        scale = self.settings.force_scale_N
+        offset = self.force_offset_N / scale if scale > 0.0 else 0.0
+        return np.concatenate([obs, self.base_action, [offset]]).astype(np.float32)
+
+
+class ResidualEnv(gym.Wrapper):
+    """``SurfaceFinishEnv`` whose action is a residual on a base controller (module docstring).
+
+    Observation ``Box(-inf, inf, (35,))``, action ``Box(-1, 1, (7,))``; the reward is the
+    env's plus the shaping terms (0 by default). ``info`` adds ``reward_force_shaping``,
+    ``reward_residual``,
+    ``return_<term>`` (episode sums of the reward terms), ``force_offset_N`` (Δf used for the
+    base command of the next step) and ``env_action`` (what the env was given).
+    """
+
+    def __init__(self, env: SurfaceFinishEnv,
+                 settings: ResidualSettings = ResidualSettings()) -> None:  # noqa: B008
+        if not isinstance(env.unwrapped, SurfaceFinishEnv):
+            raise ValueError(f"ResidualEnv wraps a SurfaceFinishEnv, got {type(env.unwrapped)}")
+        super().__init__(env)
+        self.settings = settings
+        self.composer = ResidualComposer(env.unwrapped, settings)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(RESIDUAL_ACTION_SIZE,),
+                                       dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(AGENT_OBSERVATION_SIZE,),
+                                            dtype=np.float32)
+        self._returns = dict.fromkeys(RESIDUAL_REWARD_TERMS, 0.0)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._returns = dict.fromkeys(RESIDUAL_REWARD_TERMS, 0.0)
+        return self.composer.start(obs), info
+
+    def step(self, action: np.ndarray):
+        residual = np.asarray(action, dtype=float).reshape(RESIDUAL_ACTION_SIZE)
+        env_action = self.composer.compose(residual)
+        obs, reward, terminated, truncated, info = self.env.step(env_action)
+        clipped = np.clip(residual, -1.0, 1.0)
+        s = self.settings
+        info["reward_force_shaping"] = (s.force_reward_scale - 1.0) * info["reward_force"]
+        info["reward_residual"] = -s.residual_penalty * float(clipped @ clipped)
+        reward = reward + info["reward_force_shaping"] + info["reward_residual"]
+        for term in RESIDUAL_REWARD_TERMS:
+            self._returns[term] += info[f"reward_{term}"]
+            info[f"return_{term}"] = self._returns[term]
+        info["force_offset_N"] = self.composer.force_offset_N
+        info["env_action"] = env_action
+        return self.composer.advance(obs), reward, terminated, truncated, info
+
+
+def make_residual_env(scenario: str, settings: ResidualSettings = ResidualSettings(),  # noqa: B008
+                      **env_options: Any) -> ResidualEnv:
+    """``ResidualEnv`` on the env of ``scenario`` with ``env_options`` (picklable factory)."""
+    from surface_finish_env.scenarios import make_scenario_env
+
+    return ResidualEnv(make_scenario_env(scenario, **env_options), settings)
+
+
+class ResidualPolicy:
+    """A trained residual agent + its base controller as one policy on the plain env.
+
+    ``predict(obs, state, episode_start, deterministic)`` takes the env observation (28,) of
+    one env and returns the full env action (6,) (base + residual), as ``evaluate_policy``
+    expects. ``model`` is an SB3 model; ``normalizer`` its ``VecNormalize`` (or None).
+    """
+
+    def __init__(self, env: SurfaceFinishEnv, model: Any, settings: ResidualSettings,
+                 normalizer: Any = None) -> None:
+        self.model = model
+        self.normalizer = normalizer
+        self.settings = settings
+        self.composer = ResidualComposer(env, settings)
+        self.last_residual = np.zeros(RESIDUAL_ACTION_SIZE, dtype=np.float32)
+
+    def agent_action(self, agent_observation: np.ndarray, deterministic: bool = True):
+        """The model's residual (7,) for an agent observation (35,)."""
+        obs = agent_observation[None]
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(obs)
+        action, _ = self.model.predict(obs, deterministic=deterministic)
+        return np.asarray(action, dtype=np.float32).reshape(RESIDUAL_ACTION_SIZE)
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation)
+        if obs.size != OBSERVATION_SIZE:
+            raise ValueError(f"ResidualPolicy takes one env observation ({OBSERVATION_SIZE},), "
+                             f"got shape {obs.shape}")
+        start = episode_start is None or bool(np.asarray(episode_start).reshape(-1)[0])
+        agent_obs = (self.composer.start(obs) if start else self.composer.advance(obs))
+        self.last_residual = self.agent_action(agent_obs, deterministic)
+        action = self.composer.compose(self.last_residual)
+        return (action[None] if obs.ndim == 2 else action), state
+
+
+# ---------------------------------------------------------------------- saving and loading
+@dataclass(frozen=True)
+class ResidualConfig:
+    """What ``residual.json`` in a saved agent's directory holds."""
+
+    algo: str  # sac | td3 | ppo
+    scenario: str  # the scenario it was trained on
+    settings: ResidualSettings
+    env_options: dict[str, Any]  # env keyword arguments on top of the scenario's (e.g. robot)
+    normalized: bool  # whether vecnormalize.pkl holds observation statistics
+    format_version: int = FORMAT_VERSION
+
+    def to_json(self) -> str:
+        return json.dumps({**asdict(self), "settings": asdict(self.settings)}, indent=2) + "\n"
+
+    @classmethod
+    def from_json(cls, text: str) -> ResidualConfig:
+        raw = json.loads(text)
+        version = raw.get("format_version")
+        if version != FORMAT_VERSION:
+            raise ValueError(f"unsupported residual.json format_version {version!r}; "
+                             f"this code reads {FORMAT_VERSION}")
+        return cls(algo=raw["algo"], scenario=raw["scenario"],
+                   settings=ResidualSettings(**raw["settings"]),
+                   env_options=dict(raw["env_options"]), normalized=bool(raw["normalized"]))
+
+
+def save_residual(out_dir: str | Path, model: Any, config: ResidualConfig,
+                  normalizer: Any = None) -> Path:
+    """Write ``model.zip``, ``residual.json`` and (if normalized) ``vecnormalize.pkl``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if config.normalized != (normalizer is not None):
+        raise ValueError("config.normalized must say whether a normalizer is saved")
+    model.save(out / MODEL_FILE)
+    if normalizer is not None:
+        normalizer.save(str(out / NORMALIZATION_FILE))
+    (out / CONFIG_FILE).write_text(config.to_json())
+    return out
+
+
+def load_residual_policy(
+    directory: str | Path, scenario: str | None = None, render_mode: str | None = None,
+    model_file: str = MODEL_FILE,
+) -> tuple[SurfaceFinishEnv, ResidualPolicy, None]:
+    """(env, policy, None) for a saved residual agent on ``scenario`` (default: the one it was
+    trained on). ``env`` is the plain ``SurfaceFinishEnv``; ``policy.predict`` gives the full
+    env action. Raises ``PolicyLoadError`` on a missing or invalid directory."""
+    from baselines.policy_loading import PolicyLoadError
+    from baselines.training import ALGORITHMS, algorithm_class
+    from surface_finish_env.scenarios import make_scenario_env
+
+    root = Path(directory)
+    config_path, model_path = root / CONFIG_FILE, root / model_file
+    for path in (config_path, model_path):
+        if not path.is_file():
+            raise PolicyLoadError(f"residual agent {root}: missing {path.name}")
+    try:
+        config = ResidualConfig.from_json(config_path.read_text())
+    except (ValueError, KeyError, TypeError) as exc:
+        raise PolicyLoadError(f"residual agent {root}: invalid {CONFIG_FILE}: {exc}") from exc
+    if config.algo not in ALGORITHMS:
+        raise PolicyLoadError(f"residual agent {root}: unknown algo {config.algo!r}; "
+                              f"valid: {list(ALGORITHMS)}")
+    env = make_scenario_env(scenario or config.scenario, render_mode=render_mode,
+                            **config.env_options)
+    model = algorithm_class(config.algo).load(model_path, device="cpu")
+    normalizer = None
+    if config.normalized:
+        normalizer = load_normalizer(root / NORMALIZATION_FILE)
+    return env, ResidualPolicy(env, model, config.settings, normalizer), None
+
+
+def load_normalizer(path: Path):
+    """The saved ``VecNormalize`` (frozen: ``training=False``), on a dummy env of the config."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from baselines.policy_loading import PolicyLoadError
+
+    if not path.is_file():
+        raise PolicyLoadError(f"residual agent {path.parent}: missing {path.name}")
+    venv = DummyVecEnv([lambda: _SpacesOnly()])
+    normalizer = VecNormalize.load(str(path), venv)
+    normalizer.training = False
+    return normalizer
+
+
+class _SpacesOnly(gym.Env):
+    """A stand-in with the agent's spaces, for loading ``VecNormalize`` without an env."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, shape=(AGENT_OBSERVATION_SIZE,),
+                                   dtype=np.float32)
+    action_space = spaces.Box(-1.0, 1.0, shape=(RESIDUAL_ACTION_SIZE,), dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(AGENT_OBSERVATION_SIZE, dtype=np.float32), {}
+
+    def step(self, action):
+        return np.zeros(AGENT_OBSERVATION_SIZE, dtype=np.float32), 0.0, True, False, {}
