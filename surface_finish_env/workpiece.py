@@ -171,8 +171,9 @@ class Workpiece:
         """Foot point of ``p_world`` on the surface: Newton on the squared distance over the
         chord/span coordinates, from ``guess_chord_span_m`` (default: the point's own x, y).
         Plain floats: this runs at every env step."""
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rotation_rows()
-        ox, oy, oz = self._origin()
+        rows, origin = self._pose_lists()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
+        ox, oy, oz = origin
         wx, wy, wz = (float(v) for v in p_world)
         wx, wy, wz = wx - ox, wy - oy, wz - oz
         px = r00 * wx + r10 * wy + r20 * wz  # p_local = R^T (p_world - o)
@@ -212,18 +213,14 @@ class Workpiece:
             chord_span_m=np.array([x, y]),
         )
 
-    def _rotation_rows(self) -> list:
-        cache = self.__dict__.get("_rows")
+    def _pose_lists(self) -> tuple[list, list]:
+        """R_world_workpiece rows and p_world_workpiece as Python lists, built once (the
+        scalar fast path of ``closest_point``)."""
+        cache = self.__dict__.get("_pose_cache")
         if cache is None:
-            cache = np.asarray(self.R_world_workpiece, dtype=float).tolist()
-            object.__setattr__(self, "_rows", cache)
-        return cache
-
-    def _origin(self) -> list:
-        cache = self.__dict__.get("_origin_list")
-        if cache is None:
-            cache = np.asarray(self.p_world_workpiece, dtype=float).tolist()
-            object.__setattr__(self, "_origin_list", cache)
+            cache = (np.asarray(self.R_world_workpiece, dtype=float).tolist(),
+                     np.asarray(self.p_world_workpiece, dtype=float).tolist())
+            object.__setattr__(self, "_pose_cache", cache)
         return cache
 
     def heightfield(
