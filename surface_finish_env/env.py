@@ -229,8 +229,6 @@ class SurfaceFinishEnv(gym.Env):
         self._site_sensor = m.site(mjcf.SENSOR_SITE).id
         self._site_tip = m.site(mjcf.PAD_TIP_SITE).id
         self._body_pad = m.body(mjcf.PAD_BODY).id
-        self._geom_pad = m.geom(mjcf.PAD_GEOM).id
-        self._geom_blade = m.geom(mjcf.WORKPIECE_GEOM).id
         self._mocap = m.body_mocapid[m.body(mjcf.WORKPIECE_BODY).id]
         self._pad_joint = m.joint(mjcf.PAD_JOINT).id
         self._force_adr = m.sensor_adr[m.sensor(mjcf.FORCE_SENSOR).id]
@@ -246,7 +244,6 @@ class SurfaceFinishEnv(gym.Env):
         self._sensor_force = self.data.sensordata[self._force_adr: self._force_adr + 3]
         self._R_world_sensor = self.data.site_xmat[self._site_sensor].reshape(3, 3)
         self._duration_s = self.task.path.duration_s
-        self._contact_force6 = np.zeros(6)
         self._pad_velocity6 = np.zeros(6)
         self.workpiece: Workpiece = self.task.workpiece
 
