@@ -97,14 +97,27 @@ class SurfaceFinishEnv(gym.Env):
     Terminated with ``info["termination_reason"]``: ``path_completed`` (success,
     ``info["is_success"]``), ``excessive_force`` (contact force above ``max_force_N``),
     ``lost_contact`` (no contact for ``max_off_contact_s``), ``joint_limit``,
-    ``info["contact_onset_normal_velocity_mps"]`` is reported at each landing: the first
-    contact after ``landing_debounce_s`` off the part.
     ``unstable_simulation`` (NaN state or a MuJoCo warning). Truncated after
     ``time_limit_s`` (default: 1.5 × the path duration + 10 s).
+    ``info["contact_onset_normal_velocity_mps"]`` is reported at each landing: the first
+    contact after ``landing_debounce_s`` off the part.
 
     ## Arguments
-    See ``__init__``. ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data,
-    ``.dt`` the control period, ``.robot`` the Pinocchio model, ``.task`` the task.
+    - the task: ``robot`` (``"ur10"``, ``"ur5"``), ``task`` (a ``FinishingTask`` or one of
+      ``TASKS``), ``path_speed_mps`` (the ``"spline"`` task), ``force_target_N`` [N];
+    - timing: ``control_rate_hz`` (125, a UR CB3), ``physics_timestep_s`` (1 ms);
+    - episode end: ``max_force_N``, ``max_off_contact_s``, ``time_limit_s``;
+    - the world's deviations from the plan, drawn from ``self.np_random`` at reset:
+      ``start_offset_m``, ``registration_translation_m`` / ``_rotation_rad`` (per axis),
+      ``pad_stiffness_range_N_per_m``; the sensor: ``force_noise_std_N``, ``force_bias_N``,
+      ``force_sensor_lag_s``, ``force_filter_hz``; a mid-path ``lift_off_*`` disturbance;
+    - the physics: ``contact`` (``ContactParameters``: friction, spindle speed, contact
+      softness), ``tool`` (``ToolSpec``: geometry, masses, pad stiffness);
+    - rewards: ``*_weight`` and the error scales; ``render_mode``, ``width``, ``height``.
+
+    ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data, ``.dt`` the control
+    period, ``.robot`` the Pinocchio model, ``.task`` the task, ``.workpiece`` where the part
+    really is this episode.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 125}
