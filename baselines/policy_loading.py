@@ -10,7 +10,8 @@ import numpy as np
 from surface_finish_env.env import SurfaceFinishEnv
 from surface_finish_env.scenarios import make_scenario_env
 
-POLICY_KINDS = ("reference", "naive", "residual:DIR")
+POLICY_KINDS = ("reference", "paper-two-angle", "naive", "residual:DIR")
+"""``paper-two-angle``: the reference controller without the tool-axis hold (eq. 30 alone)."""
 
 
 class PolicyLoadError(ValueError):
@@ -27,8 +28,9 @@ def load_policy(
         from baselines.residual import load_residual_policy
 
         return load_residual_policy(spec.split(":", 1)[1], scenario, render_mode=render_mode)
-    if spec not in ("reference", "naive"):
+    makers = {"reference": reference_policy, "naive": naive_policy,
+              "paper-two-angle": lambda env: reference_policy(env, hold_tool_axis=False)}
+    if spec not in makers:
         raise PolicyLoadError(f"unknown policy {spec!r}; valid policies: {list(POLICY_KINDS)}")
     env = make_scenario_env(scenario, robot=robot, render_mode=render_mode)
-    policy = reference_policy(env) if spec == "reference" else naive_policy(env)
-    return env, policy, None
+    return env, makers[spec](env), None

@@ -31,7 +31,10 @@ def main() -> None:
     print(f"{'scenario':13s} {'policy':9s} " + " ".join(f"{c[:14]:>14s}" for c in COLUMNS))
     for scenario in args.scenarios:
         env = make_scenario_env(scenario)
-        for name, make in (("reference", reference_policy), ("naive", naive_policy)):
+        policies = (("reference", reference_policy),
+                    ("two-angle", lambda e: reference_policy(e, hold_tool_axis=False)),
+                    ("naive", naive_policy))
+        for name, make in policies:
             metrics = evaluate_policy(env, make(env), args.episodes, seed=0).metrics
             results[f"{scenario}/{name}"] = metrics
             print(f"{scenario:13s} {name:9s} " + " ".join(f"{metrics[c]:14.4g}" for c in COLUMNS))

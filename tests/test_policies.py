@@ -89,3 +89,13 @@ def test_reference_lands_softly_and_naive_does_not():
 def test_every_scenario_builds():
     for name in SCENARIOS:
         make_scenario_env(name).reset(seed=0)
+
+
+def test_tool_axis_hold_keeps_the_tool_on_the_normal(nominal_metrics):
+    """Beyond the paper: eq. 30 alone steers only the direction of travel; on the twisted
+    blade the tool then tilts off the normal by degrees, the hold keeps it within ~0.2°."""
+    env = make_scenario_env("nominal")
+    two_angle = evaluate_policy(env, reference_policy(env, hold_tool_axis=False), episodes=1,
+                                seed=0).metrics
+    assert nominal_metrics["tool_axis_error_rad"] < 0.01
+    assert two_angle["tool_axis_error_rad"] > 10.0 * nominal_metrics["tool_axis_error_rad"]

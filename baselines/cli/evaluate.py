@@ -11,7 +11,8 @@ from pathlib import Path
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("evaluate", help="score a policy on a scenario")
     p.add_argument("--policy", default="reference",
-                   help="reference | naive | residual:DIR (a trained residual agent)")
+                   help="reference | paper-two-angle (no tool-axis hold) | naive | residual:DIR "
+                        "(a trained residual agent)")
     p.add_argument("--scenario", default="nominal",
                    help="nominal | registration | recontact | randomized")
     p.add_argument("--robot", default="ur10", choices=["ur10", "ur5"])
