@@ -25,8 +25,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="tool-frame linear velocity at full residual [m/s] (default 0.005)")
     p.add_argument("--angular-scale", type=float, default=0.05,
                    help="tool-frame angular velocity at full residual [rad/s] (default 0.05)")
-    p.add_argument("--force-reward-scale", type=float, default=1.0,
-                   help="reward shaping: multiply the env's force term (default 1: env reward)")
+    p.add_argument("--force-reward-scale", type=float, default=25.0,
+                   help="reward shaping: multiply the env's force term (default 25, as in "
+                        "benchmarks/bench_residual.py: at weight 1 a 1 N error costs 0.01 per "
+                        "step and drowns in the path term; 1: the env reward exactly)")
     p.add_argument("--learning-starts", type=int, default=5_000,
                    help="off-policy: random steps before learning (default 5000)")
     p.add_argument("--eval-every", type=int, default=10_000, help="env steps between evals")
