@@ -21,10 +21,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--base", default="reference", help="base controller: reference | naive")
     p.add_argument("--force-scale", type=float, default=2.0,
                    help="force setpoint correction at full residual [N] (default 2)")
-    p.add_argument("--linear-scale", type=float, default=0.005,
-                   help="tool-frame linear velocity at full residual [m/s] (default 0.005)")
-    p.add_argument("--angular-scale", type=float, default=0.05,
-                   help="tool-frame angular velocity at full residual [rad/s] (default 0.05)")
+    p.add_argument("--linear-scale", type=float, default=0.0,
+                   help="tool-frame linear velocity at full residual [m/s] (default 0: "
+                        "force-only residual, the best in the benchmark; e.g. 0.005)")
+    p.add_argument("--angular-scale", type=float, default=0.0,
+                   help="tool-frame angular velocity at full residual [rad/s] (default 0; "
+                        "e.g. 0.05)")
     p.add_argument("--force-reward-scale", type=float, default=25.0,
                    help="reward shaping: multiply the env's force term (default 25, as in "
                         "benchmarks/bench_residual.py: at weight 1 a 1 N error costs 0.01 per "
