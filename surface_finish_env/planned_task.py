@@ -17,7 +17,7 @@ import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
 from planners.robot import RobotModel, load_robot
-from surface_finish_env.task import FinishingTask, default_workpiece
+from surface_finish_env.task import FinishingTask, default_workpiece, waypoint_curve_path
 from surface_finish_env.waypoints import blade_waypoints
 
 DEFAULT_WAYPOINT_COUNT = 44
@@ -59,13 +59,12 @@ class PlannedTaskData:
             poses = [robot.tcp_pose(q) for q in self.waypoints_q]
             points = np.array([T.translation for T in poses])
             axes = np.array([T.rotation[:, 2] for T in poses])
-            n_segments = 20 * (len(points) - 1)
+            path = waypoint_curve_path(points, axes, self.speed_mps)
         elif path_source == "trajectory":
-            points, axes = self.trajectory_points_world, self.trajectory_axes_world
-            n_segments = None
+            path = ArcLengthPath.from_points(self.trajectory_points_world, self.speed_mps,
+                                             tool_axes_world=self.trajectory_axes_world)
         else:
             raise ValueError(f"unknown path_source {path_source!r}; valid: {list(PATH_SOURCES)}")
-        path = ArcLengthPath.from_points(points, self.speed_mps, n_segments, axes)
         return FinishingTask(path, self.waypoints_q[0].copy(), default_workpiece(self.robot),
                              self.waypoints_q)
 

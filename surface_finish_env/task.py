@@ -39,13 +39,20 @@ class FinishingTask:
     waypoints_q: np.ndarray | None = None  # (N, 6) joint waypoints the path was made from
 
 
+def waypoint_curve_path(
+    points_world: np.ndarray, tool_axes_world: np.ndarray, speed_mps: float
+) -> ArcLengthPath:
+    """Algorithm 1 on the waypoints' TCP positions [m] with their tool axes, at ``speed_mps``
+    [m/s]: 20 equal arc-length segments per waypoint interval (the paper's 880 for 44)."""
+    return ArcLengthPath.from_points(points_world, speed_mps, 20 * (len(points_world) - 1),
+                                     tool_axes_world)
+
+
 def spline_task(robot: RobotModel, speed_mps: float = 0.1, count: int = 44) -> FinishingTask:
     """The task without the planner: the arc-length spline through the blade's surface
     waypoints at ``speed_mps``, tool axis along the surface normal."""
     workpiece = default_workpiece(robot.name)
     waypoints = blade_waypoints(robot, count, workpiece)
-    path = ArcLengthPath.from_points(
-        waypoints.path.points_world, speed_mps,
-        n_segments=20 * (count - 1), tool_axes_world=-waypoints.path.normals_world,
-    )
+    path = waypoint_curve_path(waypoints.path.points_world, -waypoints.path.normals_world,
+                               speed_mps)
     return FinishingTask(path, waypoints.q[0].copy(), workpiece, waypoints.q)
