@@ -13,6 +13,7 @@ from gymnasium import spaces
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.robot import ROBOT_URDFS, RobotModel, ToolSpec, load_robot
+from planners.vector3 import cross3
 from surface_finish_env import mjcf
 from surface_finish_env.force_sensing import (
     GRAVITY_MPS2,
@@ -448,7 +449,7 @@ class SurfaceFinishEnv(gym.Env):
             v - (v @ n_world) * n_world, normal_force, self.contact)
         d.xfrc_applied[self._body_pad, :3] = force
         lever = self._tip_world - d.xipos[self._body_pad]
-        d.xfrc_applied[self._body_pad, 3:] = _cross(lever, force) + torque_axis * self._z_tool
+        d.xfrc_applied[self._body_pad, 3:] = cross3(lever, force) + torque_axis * self._z_tool
 
     # ------------------------------------------------------------------ task quantities
     def _update_path_state(self) -> None:
@@ -575,9 +576,3 @@ def _per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarra
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0.0)):
         raise ValueError(f"{name} must be >= 0 (a number or one per axis), got {value}")
     return arr
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (np.cross costs ~10 µs per call on small arrays)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])

@@ -31,6 +31,7 @@ from planners.controller.orientation import velocity_direction_angles, wrap_angl
 from planners.controller.tcp_state import tcp_state
 from planners.controller.tool_axis import tool_axis_roll_error
 from planners.robot import RobotModel
+from planners.vector3 import cross3
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,7 @@ class NaiveController(PathControllerBase):
         z_d = axis - float(axis @ y_d) * y_d
         z_d /= sqrt(float(z_d @ z_d))
         R_d = np.empty((3, 3))
-        R_d[:, 0] = _cross(y_d, z_d)
+        R_d[:, 0] = cross3(y_d, z_d)
         R_d[:, 1] = y_d
         R_d[:, 2] = z_d
         omega_world = ng.orientation_gain * pin.log3(R_d @ R.T)
@@ -131,10 +132,3 @@ class NaiveController(PathControllerBase):
             velocity_scale=sol.velocity_scale,
             done=False,
         )
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (``np.cross`` costs ~10 µs per call)."""
-    ax, ay, az = a.tolist()
-    bx, by, bz = b.tolist()
-    return np.array((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx))
