@@ -3,7 +3,9 @@
 For the task's waypoints (``surface_finish_env.waypoints.blade_waypoints``): 44 on the UR10's
 blade and 7 on the UR5's:
 
-1. build time, IPOPT iterations, solve wall, total wall, v_d;
+1. build time, IPOPT iterations, solve wall, total wall, v_d; each case twice: ``cold`` (an
+   empty cache of compiled derivative code: the first plan for a robot on a machine compiles
+   it) and ``warm`` (the cache the cold run filled: any later plan for that robot and grid);
 2. peer: the largest constant tool speed on the FIXED clamped cubic joint spline through the
    same waypoints (the optimizer's initial guess) with the same limits. Interior stages in closed
    form (constant tool speed v: q̇ = q'(s) v, q̈ = q''(s) v², τ = g + v² (RNEA(q, q', q'') − g),
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
 from dataclasses import asdict, dataclass
 
@@ -38,6 +41,7 @@ TORQUE_FRACTION = 0.7
 @dataclass(frozen=True)
 class BenchRow:
     case: str
+    cache: str  # cold: derivative code compiled in this run; warm: loaded from the cache
     n_waypoints: int
     n_variables: int
     build_s: float
@@ -180,13 +184,15 @@ def verify(robot: RobotModel, traj: OptimalTrajectory, waypoints: np.ndarray) ->
     }
 
 
-def run_case(case: str, robot: RobotModel, waypoints: np.ndarray) -> BenchRow:
+def run_case(case: str, robot: RobotModel, waypoints: np.ndarray, cache: str,
+             cache_dir: str) -> BenchRow:
     t0 = time.perf_counter()
-    traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION)
+    traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
+                             jit_cache=cache_dir)
     total = time.perf_counter() - t0
     v_peer, v_int, v_in, v_out = peer_speed(robot, waypoints)
     st = traj.stats
-    return BenchRow(case, len(waypoints), st.n_variables, st.build_time_s, st.iterations,
+    return BenchRow(case, cache, len(waypoints), st.n_variables, st.build_time_s, st.iterations,
                     st.solve_time_s, total, traj.speed_mps, traj.duration_s, v_peer, v_int, v_in,
                     v_out, traj.speed_mps / v_peer, max_path_deviation_m=traj.max_path_deviation_m,
                     **verify(robot, traj, waypoints))
@@ -205,13 +211,16 @@ def main(argv: list[str] | None = None) -> int:
     ur5 = load_robot("ur5")
     name, wp = blade_case(ur5, 7)
     cases.append((name, ur5, wp))
-    rows = [run_case(*c) for c in cases]
-    header = (f"{'case':16s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} {'solve':>6s} "
-              f"{'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} {'tau_x':>7s} "
-              f"{'spread':>8s} {'wp_err':>8s} {'dev':>8s}")
+    rows = []
+    with tempfile.TemporaryDirectory() as cache_dir:
+        for case in cases:
+            rows += [run_case(*case, cache, cache_dir) for cache in ("cold", "warm")]
+    header = (f"{'case':16s} {'cache':5s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} "
+              f"{'solve':>6s} {'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} "
+              f"{'tau_x':>7s} {'spread':>8s} {'wp_err':>8s} {'dev':>8s}")
     print(header)
     for r in rows:
-        print(f"{r.case:16s} {r.n_waypoints:4d} {r.n_variables:6d} {r.build_s:6.2f} "
+        print(f"{r.case:16s} {r.cache:5s} {r.n_waypoints:4d} {r.n_variables:6d} {r.build_s:6.2f} "
               f"{r.iterations:5d} {r.solve_s:6.2f} {r.total_s:6.2f} {r.speed_mps:7.4f} "
               f"{r.duration_s:6.3f} {r.peer_speed_mps:7.4f} {r.ratio:6.3f} "
               f"{r.torque_excess_dense:7.3f} {r.speed_spread_dense:8.2e} "
@@ -219,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     print("times [s], speeds [m/s]; tau_x: max |tau|/(0.7 effort) - 1 on dense samples "
           "(< 0: inside); spread: (max-min)/v_d of the tool speed on dense samples of the "
           "constant-speed stages; dev: max distance from the waypoint curve [m]")
-    for r in rows:
+    for r in rows[::2]:
         print(f"{r.case}: peer interior {r.peer_interior_mps:.4f}, ramp-in "
               f"{r.peer_ramp_in_mps:.4f}, ramp-out {r.peer_ramp_out_mps:.4f} m/s; grid speed "
               f"spread {r.speed_spread_grid:.1e}; q̇ excess {r.velocity_excess_dense:.3f}, "

@@ -7,16 +7,21 @@ Hessian of λᵀc (small and dense), evaluated with ``map`` over the block's ite
 into the global sparse matrices by one constant sparse matrix product. The derivatives are the
 same exact first and second derivatives, at a fraction of the cost.
 
-Optional: the per-block functions can be compiled (CasADi ``jit`` with the system C compiler).
+Optional: the per-block derivative functions can be compiled with the system C compiler, and
+the compiled libraries kept in a cache directory keyed by a hash of their C source (the source
+depends on the robot and the block structure, not on the waypoints or bounds: those are
+parameters), so that only the first problem of a kind pays the compile time.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -71,13 +76,27 @@ def compiler_available() -> bool:
     return any(shutil.which(cc) for cc in ("gcc", "cc", "clang"))
 
 
+def default_cache_dir() -> Path:
+    """Where compiled derivative libraries are kept: ``$SURFACE_FINISH_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/surface-finish/nlp_blocks`` (``~/.cache/...``)."""
+    if os.environ.get("SURFACE_FINISH_CACHE_DIR"):
+        return Path(os.environ["SURFACE_FINISH_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "surface-finish" / "nlp_blocks"
+
+
 def assemble_nlp(
     n_variables: int,
     objective_weights: np.ndarray,
     blocks: list[ConstraintBlock],
     jit: bool = False,
+    cache_dir: str | Path | None = None,
 ) -> BlockNlp:
-    """Linear objective ``objective_weights · x`` subject to ``blocks`` (in this row order)."""
+    """Linear objective ``objective_weights · x`` subject to ``blocks`` (in this row order).
+
+    ``jit``: compile the per-block Jacobian and Hessian functions (C compiler); ``cache_dir``:
+    keep and reuse the compiled libraries there (``None``: compile into a temporary folder).
+    """
     x = ca.MX.sym("x", n_variables)
     p = ca.MX.sym("p", 0)
     lam_f = ca.MX.sym("lam_f")
@@ -87,7 +106,7 @@ def assemble_nlp(
     lbg, ubg, row = [], [], 0
     derivatives = [_derivative_functions(block) for block in blocks]
     if jit:
-        compiled = iter(_compile([f for d in derivatives for f in (d.jac, d.hess)]))
+        compiled = iter(_compile([f for d in derivatives for f in (d.jac, d.hess)], cache_dir))
         derivatives = [_Derivatives(d.value, next(compiled), next(compiled), d.jac_pattern,
                                     d.hess_pattern) for d in derivatives]
     for block, d in zip(blocks, derivatives, strict=True):
@@ -160,10 +179,18 @@ def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
         pattern(jac.sparsity()), pattern(hess.sparsity()))
 
 
-def _compile(functions: list[ca.Function]) -> list[ca.Function]:
-    """``functions`` compiled at -O0 (higher levels cost more compile time than they save), in
-    two C files built in parallel, loaded with ``casadi.external``."""
+# -O0: on the 44-waypoint UR10 problem -O1 saves 0.3 s of the ~4 s solve and costs 1.9 s more
+# compilation (0.9 s at -O0) on a cold cache; -O2 compiles longer still (measured)
+_COMPILE_FLAGS = ("-O0", "-fPIC", "-shared")
+
+
+def _compile(functions: list[ca.Function], cache_dir: str | Path | None = None
+             ) -> list[ca.Function]:
+    """``functions`` compiled (``_COMPILE_FLAGS``) in two C files built in parallel, loaded
+    with ``casadi.external``; with ``cache_dir`` each library is first looked up there by a
+    hash of its source, compiler and flags, and stored there once compiled."""
     compiler = next(shutil.which(cc) for cc in ("gcc", "cc", "clang") if shutil.which(cc))
+    flags = list(_COMPILE_FLAGS)
     order = sorted(range(len(functions)), key=lambda i: -functions[i].n_instructions())
     files: list[list[int]] = [[], []]
     load = [0, 0]
@@ -171,6 +198,7 @@ def _compile(functions: list[ca.Function]) -> list[ca.Function]:
         k = int(np.argmin(load))
         files[k].append(i)
         load[k] += functions[i].n_instructions()
+    cache = Path(cache_dir) if cache_dir is not None else None
     out: list[ca.Function | None] = [None] * len(functions)
     with tempfile.TemporaryDirectory() as folder:
         jobs = []
@@ -179,17 +207,41 @@ def _compile(functions: list[ca.Function]) -> list[ca.Function]:
             for i in members:
                 gen.add(functions[i])
             source = gen.generate(folder + os.sep)
+            digest = hashlib.sha256(Path(source).read_bytes()
+                                    + " ".join([compiler, *flags]).encode()).hexdigest()[:24]
+            cached = cache / f"nlp_blocks_{digest}.so" if cache is not None else None
+            if cached is not None and cached.is_file():
+                jobs.append((members, str(cached), None, None))
+                continue
             library = os.path.join(folder, f"nlp_blocks_{k}.so")
-            jobs.append((members, library, subprocess.Popen(
-                [compiler, "-O0", "-fPIC", "-shared", source, "-o", library],
+            jobs.append((members, library, cached, subprocess.Popen(
+                [compiler, *flags, source, "-o", library],
                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
-        for members, library, job in jobs:
-            _, err = job.communicate()
-            if job.returncode != 0:
-                raise RuntimeError(f"compiling the NLP derivatives failed: {err.decode()[:500]}")
+        for members, library, cached, job in jobs:
+            if job is not None:
+                _, err = job.communicate()
+                if job.returncode != 0:
+                    raise RuntimeError(
+                        f"compiling the NLP derivatives failed: {err.decode()[:500]}")
+                if cached is not None:
+                    library = _store(Path(library), cached)
             for i in members:
                 out[i] = ca.external(functions[i].name(), library)
     return out  # type: ignore[return-value]
+
+
+def _store(library: Path, cached: Path) -> str:
+    """Copy a freshly compiled ``library`` to ``cached`` (a temporary name, then an atomic
+    rename: safe under concurrent runs) and return that path; the library's own path if the
+    cache folder is not writable."""
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        partial = cached.with_suffix(f".{os.getpid()}.tmp")
+        shutil.copyfile(library, partial)
+        os.replace(partial, cached)
+        return str(cached)
+    except OSError:
+        return str(library)
 
 
 def _scatter(n_rows: int, n_cols: int, rows, cols, values: ca.MX) -> ca.MX:

@@ -31,10 +31,11 @@ class SolverStats:
     status: str  # IPOPT return status, e.g. "Solve_Succeeded"
     success: bool
     iterations: int
-    solve_time_s: float  # wall time of the IPOPT call [s]
-    build_time_s: float  # wall time of the NLP construction [s]
+    solve_time_s: float  # wall time of the IPOPT calls [s]
+    build_time_s: float  # wall time of the NLP construction (input checks, guess) [s]
     n_variables: int
-    n_constraints: int
+    n_constraints: int  # of the last solve
+    solves: int = 1  # 2: solved again with the midpoint torques bounded (iterations, times: sums)
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,12 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   forward-dynamics form with u piecewise linear is the same trajectory class only
   approximately (its q̈ = H⁻¹(u − C q̇ − g) is not quadratic within an interval); the
   inverse-dynamics form is better conditioned (no H⁻¹), and it represents q̈ exactly as the
-  quadratic that eq. 12 implies. Torques, q̇ and q̈ are bounded at grid points (eq. 10) and
-  also at midpoints (they are variables of the interpolant too).
+  quadratic that eq. 12 implies. q, q̇ and q̈ are bounded at grid points (eq. 10) and at
+  midpoints (variables too). Torques are bounded at grid points (eq. 10); at midpoints they
+  are checked after the solve, and if one exceeds its bound the problem is solved again from
+  that solution with the midpoint torques bounded too (``midpoint_torque="on-violation"``: a
+  lazy constraint; torque rarely binds, acceleration limits do, and the midpoint torque rows
+  are ~1/4 of the solve time on the 44-waypoint UR10 problem).
 - **Multi-stage grid.** Stage p (waypoint p → p+1) has ``n_p`` intervals of Δt_p ∈ ``dt_bounds_s``
   (paper: 10, [1e-4, 0.2] s). Stages share their boundary node (continuity of q, q̇, q̈ and u,
   eq. 9) and that node is fixed to the waypoint (eq. 8): every waypoint is passed exactly.
@@ -47,9 +51,12 @@ graph of a handful of SX functions ``map``-ed over all intervals and points.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -58,7 +65,13 @@ from scipy.interpolate import CubicSpline
 
 from planners.casadi_dynamics import CasadiDynamics, build_dynamics
 from planners.errors import PlanningError
-from planners.nlp_blocks import BlockNlp, ConstraintBlock, assemble_nlp, compiler_available
+from planners.nlp_blocks import (
+    BlockNlp,
+    ConstraintBlock,
+    assemble_nlp,
+    compiler_available,
+    default_cache_dir,
+)
 from planners.robot import ARM_JOINT_NAMES, RobotModel
 from planners.trajectory import (
     OptimalTrajectory,
@@ -72,6 +85,8 @@ SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece
 _DT_REF_S = 0.01  # Δt variables are scaled by this (the paper's initial Δt)
 _JIT_MIN_GRID = 200  # automatic jit only pays for its compile time (~2 s) on large problems
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+MIDPOINT_TORQUE_MODES = ("on-violation", "always")
+_MIDPOINT_TORQUE_SLACK = 1e-6  # relative excess of a midpoint torque that triggers the re-solve
 
 
 @dataclass(frozen=True)
@@ -111,6 +126,32 @@ class _Layout:
         return self.offsets()["v_d"][1]
 
 
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """MUMPS's BLAS (CasADi's bundled OpenBLAS) on one thread while planning, then as before.
+
+    The fronts of this KKT system are small: a second BLAS thread doubles the CPU time of the
+    solve and gains no wall time (44 UR10 waypoints on 2 cores: 4.6-4.9 s either way, CPU
+    5.5 s against 9.5 s, measured); on a loaded machine it competes with the other jobs. Set
+    before the NLP is built (set later, the woken thread pool keeps spinning). No-op where
+    the library is not found.
+    """
+    library = Path(ca.__file__).parent / "libcasadi-tp-openblas.so"
+    try:
+        blas = ctypes.CDLL(str(library))
+        get, set_ = blas.openblas_get_num_threads, blas.openblas_set_num_threads
+    except (OSError, AttributeError):
+        yield
+        return
+    previous = int(get())
+    set_(1)
+    try:
+        yield
+    finally:
+        set_(previous)
+
+
+@_single_threaded_blas()
 def plan_time_optimal(
     robot: RobotModel,
     waypoints_q: np.ndarray,
@@ -124,6 +165,8 @@ def plan_time_optimal(
     tolerance: float = 1e-8,
     max_iterations: int = 1000,
     jit: bool | None = None,
+    jit_cache: bool | str | Path = True,
+    midpoint_torque: str = "on-violation",
     ipopt_options: dict | None = None,
     verbose: bool = False,
     require_success: bool = True,
@@ -144,6 +187,14 @@ def plan_time_optimal(
         max_iterations: IPOPT iteration limit.
         jit: compile the constraint derivatives with the C compiler (CasADi ``jit``); ``None``:
             when a compiler is found and the grid has ≥ 200 points. Same results, faster.
+        jit_cache: keep the compiled code and reuse it for problems with the same robot and
+            structure: ``True`` in ``nlp_blocks.default_cache_dir()``, a path: there,
+            ``False``: compile every time.
+        midpoint_torque: ``"on-violation"``: |u| is bounded at the grid points (eq. 10), and
+            the problem is solved once more, from its solution, with midpoints bounded too if
+            a midpoint torque exceeds its bound; ``"always"``: bounded at midpoints from the
+            start (the same problem once solved; a third larger torque block in every
+            iteration).
         ipopt_options: extra IPOPT options, e.g. ``{"print_timing_statistics": "yes"}``.
         verbose: print IPOPT's iteration log.
         require_success: raise ``PlanningError`` unless IPOPT converges.
@@ -165,6 +216,7 @@ def plan_time_optimal(
 
     dyn = build_dynamics(robot.model, robot.tcp_frame_id)
     tau_max = torque_fraction * robot.effort_limits
+    _check_rest_gravity(robot, waypoints, tau_max, torque_fraction)
     guess = spline_guess(robot, waypoints, tau_max)
     layout = _make_layout(robot.nq, intervals)
     constrained, ramp = _speed_masks(layout, ramp_end_stages)
@@ -172,28 +224,44 @@ def plan_time_optimal(
     curve = waypoint_curve(points_tcp)
     use_jit = (compiler_available() and layout.n_grid >= _JIT_MIN_GRID) if jit is None \
         else bool(jit)
-    built = _build_nlp(dyn, robot, layout, guess, curve, constrained, ramp, tau_max,
-                       (lo_dt, hi_dt), path_tolerance_m, use_jit)
-    nlp = built.nlp
+    cache_dir = (default_cache_dir() if jit_cache is True else None if jit_cache is False
+                 else Path(jit_cache))
+    if midpoint_torque not in MIDPOINT_TORQUE_MODES:
+        raise PlanningError(f"midpoint_torque must be one of {MIDPOINT_TORQUE_MODES}, "
+                            f"got {midpoint_torque!r}")
+    with_midpoint_torque = midpoint_torque == "always"
     options = _ipopt_options(exact_hessian, tolerance, max_iterations, verbose)
     options.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
-    options.update(nlp.options if exact_hessian else {"jac_g": nlp.options["jac_g"]})
-    solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, options)
-    build_time = time.perf_counter() - t_start
+    build_time, solve_time, iterations, solves, x_start, t_build = 0.0, 0.0, 0, 0, None, t_start
+    while True:
+        built = _build_nlp(dyn, robot, layout, waypoints, guess, curve, constrained, ramp,
+                           tau_max, (lo_dt, hi_dt), path_tolerance_m, use_jit, cache_dir,
+                           with_midpoint_torque)
+        nlp = built.nlp
+        solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, {
+            **options, **(nlp.options if exact_hessian else {"jac_g": nlp.options["jac_g"]})})
+        build_time += time.perf_counter() - t_build
 
-    t_solve = time.perf_counter()
-    sol = solver(x0=built.x0, lbx=built.lbx, ubx=built.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    solve_time = time.perf_counter() - t_solve
-    st = solver.stats()
-    status = str(st["return_status"])
-    success = status in _SUCCESS
-    x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
-    if not success and require_success:
-        raise PlanningError(f"IPOPT failed with status {status}: "
-                            f"{_worst_violation(built, x, g)}")
-    stats = SolverStats(status, success, int(st["iter_count"]), solve_time, build_time,
-                        layout.n_variables, int(nlp.lbg.size))
-    return _unpack(dyn, layout, x, constrained, curve, stats)
+        t_solve = time.perf_counter()
+        sol = solver(x0=built.x0 if x_start is None else x_start, lbx=built.lbx, ubx=built.ubx,
+                     lbg=nlp.lbg, ubg=nlp.ubg)
+        solve_time += time.perf_counter() - t_solve
+        st = solver.stats()
+        status = str(st["return_status"])
+        success = status in _SUCCESS
+        iterations, solves = iterations + int(st["iter_count"]), solves + 1
+        x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
+        if not success and require_success:
+            raise PlanningError(f"IPOPT failed with status {status}: "
+                                f"{_worst_violation(built, x, g)}")
+        stats = SolverStats(status, success, iterations, solve_time, build_time,
+                            layout.n_variables, int(nlp.lbg.size), solves)
+        trajectory = _unpack(dyn, layout, x, constrained, curve, stats)
+        excess = np.abs(trajectory.tau_mid) / tau_max - 1.0
+        if with_midpoint_torque or not success or excess.max() <= _MIDPOINT_TORQUE_SLACK:
+            return trajectory
+        # a midpoint torque is out of bounds: solve again with them bounded, from here
+        with_midpoint_torque, x_start, t_build = True, x, time.perf_counter()
 
 
 def validate_waypoints(robot: RobotModel, waypoints_q: np.ndarray) -> np.ndarray:
@@ -231,6 +299,21 @@ def validate_waypoints(robot: RobotModel, waypoints_q: np.ndarray) -> np.ndarray
         raise PlanningError(f"waypoints {i} and {i + 1} put the TCP at the same position "
                             f"({chords[i]:.2e} m apart): no tool path between them")
     return waypoints
+
+
+def _check_rest_gravity(robot: RobotModel, waypoints: np.ndarray, tau_max: np.ndarray,
+                        torque_fraction: float) -> None:
+    """At the rest ends u = g(q) (eq. 4 as resolved): ``PlanningError`` if it is over a bound."""
+    data = robot.new_data()
+    for i in (0, len(waypoints) - 1):
+        gravity = pin.computeGeneralizedGravity(robot.model, data, waypoints[i])
+        over = np.flatnonzero(np.abs(gravity) > tau_max)
+        if over.size:
+            j = int(over[0])
+            raise PlanningError(
+                f"infeasible: at rest at waypoint {i} joint {ARM_JOINT_NAMES[j]} holds "
+                f"{abs(gravity[j]):.2f} N m of gravity torque, above torque_fraction "
+                f"{torque_fraction} x effort = {tau_max[j]:.2f} N m")
 
 
 def spline_guess(robot: RobotModel, waypoints: np.ndarray, tau_max: np.ndarray,
@@ -281,10 +364,11 @@ class _Nlp:
     ubx: np.ndarray
 
 
-def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, guess: SplineGuess,
-               curve: CubicSpline, constrained: np.ndarray, ramp: np.ndarray,
+def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoints: np.ndarray,
+               guess: SplineGuess, curve: CubicSpline, constrained: np.ndarray, ramp: np.ndarray,
                tau_max: np.ndarray, dt_bounds: tuple[float, float],
-               path_tolerance_m: float | None, jit: bool) -> _Nlp:
+               path_tolerance_m: float | None, jit: bool, cache_dir: Path | None,
+               midpoint_torque: bool) -> _Nlp:
     n, nz, k_grid = layout.n_joints, layout.n_z, layout.n_grid
     n_points = 2 * k_grid - 1
     idx_grid, idx_mid, idx_dt, idx_v = _indices(layout)
@@ -305,31 +389,35 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, guess: S
     blocks.append(_block("collocation defect (Simpson eq. 3 / Hermite midpoint)", "collocation",
                          [loc, par0], ca.vertcat(simpson, hermite), var, no_par, 0.0, 0.0))
 
-    # eq. 1 and 10: |u| = |RNEA(q, q̇, q̈)| ≤ torque_fraction · effort, at grid points and midpoints.
+    # eq. 1 and 10: |u| = |RNEA(q, q̇, q̈)| ≤ torque_fraction · effort, at grid points (and
+    # midpoints when asked).
     effort = robot.effort_limits
     tau = dyn.rnea(z[:n], z[n:2 * n], z[2 * n:]) / effort
-    blocks.append(_block("torque bound (eq. 10, u / effort)", "torque", [z, par0], tau, idx_points,
-                         no_par, -tau_max[:, None] / effort[:, None],
-                         tau_max[:, None] / effort[:, None]))
+    blocks.append(_block("torque bound (eq. 10, u / effort)", "torque", [z, par0], tau,
+                         idx_points if midpoint_torque else idx_grid, no_par,
+                         -tau_max[:, None] / effort[:, None], tau_max[:, None] / effort[:, None]))
 
     # eqs. 5, 9: ‖J_v q̇‖² − v_d² = 0 (interior) or ≤ 0 (end stages), scaled by the guess speed.
     x0_z, v_guess = _guess_points(dyn, layout, guess, constrained | ramp)
-    loc = ca.SX.sym("l", 2 * n + 1)
+    # (Problem data enter the blocks as parameters, not constants: their compiled code depends
+    # on the robot only and is cached across waypoint sets, see ``nlp_blocks``.)
+    loc, par = ca.SX.sym("l", 2 * n + 1), ca.SX.sym("par", 1)  # par: 1 / v_guess²
     p_tcp, _, v_tcp = dyn.tcp(loc[:n], loc[n:2 * n])
-    speed = (ca.sumsqr(v_tcp) - loc[2 * n] ** 2) / v_guess**2
+    speed = (ca.sumsqr(v_tcp) - loc[2 * n] ** 2) * par[0]
     for name, fid, mask, low in (
             ("tool speed = v_d (eq. 5)", "speed", constrained, 0.0),
             ("tool speed <= v_d (end stages)", "ramp_speed", ramp, -np.inf)):
         if mask.any():
             var = np.vstack([idx_grid[:2 * n, mask], np.full((1, int(mask.sum())), idx_v)])
-            blocks.append(_block(name, fid, [loc, par0], speed, var, no_par, low, 0.0))
+            blocks.append(_block(name, fid, [loc, par], speed, var,
+                                 np.full((1, 1), 1.0 / v_guess**2), low, 0.0))
 
     # Path tolerance: ‖p_tcp(q) − c_p(σ̂(q))‖² ≤ tol², σ̂ one Gauss-Newton foot-point step from
     # the guess's foot point σ_0, kept inside the path ends (conservative: any curve point is at
     # least as far as the foot point).
     if path_tolerance_m is not None:
         q = ca.SX.sym("q", n)
-        par = ca.SX.sym("par", 15)  # σ_0, c(σ) coefficients (3, 4), σ range (2)
+        par = ca.SX.sym("par", 16)  # σ_0, c(σ) coefficients (3, 4), σ range (2), 1 / tol²
         sig0, coef, sig_range = par[0], ca.reshape(par[1:13], 3, 4), par[13:15]
         p_q = dyn.tcp(q, ca.SX.zeros(n))[0]
 
@@ -339,14 +427,15 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, guess: S
         dc0 = coef[:, 1] + sig0 * (2.0 * coef[:, 2] + 3.0 * sig0 * coef[:, 3])
         sig = sig0 + ca.dot(p_q - curve_at(sig0), dc0) / ca.sumsqr(dc0)
         sig = ca.fmin(ca.fmax(sig, sig_range[0]), sig_range[1])
-        deviation = ca.sumsqr(p_q - curve_at(sig)) / path_tolerance_m**2
+        deviation = ca.sumsqr(p_q - curve_at(sig)) * par[15]
         stage_of_point = np.concatenate([_stage_of_grid(layout), layout.stage_of_interval])
         points = np.asarray(dyn.tcp.map(n_points)(x0_z[:n], x0_z[n:2 * n])[0]).T
         ranges = np.array([[SIGMA_RANGE[0]], [SIGMA_RANGE[1]]]).repeat(n_points, axis=1)
         ranges[0, stage_of_point == 0] = 0.0
         ranges[1, stage_of_point == layout.n_stages - 1] = 1.0
         params = np.vstack([_foot_parameters(curve, points, stage_of_point)[None, :],
-                            _piece_coefficients(curve)[:, stage_of_point], ranges])
+                            _piece_coefficients(curve)[:, stage_of_point], ranges,
+                            np.full((1, n_points), 1.0 / path_tolerance_m**2)])
         blocks.append(_block("path tolerance (TCP within tol of the waypoint curve)", "path",
                              [q, par], deviation, idx_points[:n], params, -np.inf, 1.0))
 
@@ -357,9 +446,8 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, guess: S
                             robot.acceleration_limits])
     lbx, ubx = np.empty(layout.n_variables), np.empty(layout.n_variables)
     lbx[idx_points], ubx[idx_points] = lower[:, None], upper[:, None]
-    waypoints = guess.spline(guess.knot_times_s).T
-    lbx[idx_grid[:n, layout.waypoint_index]] = waypoints
-    ubx[idx_grid[:n, layout.waypoint_index]] = waypoints
+    lbx[idx_grid[:n, layout.waypoint_index]] = waypoints.T
+    ubx[idx_grid[:n, layout.waypoint_index]] = waypoints.T
     lbx[idx_grid[n:, [0, -1]]] = ubx[idx_grid[n:, [0, -1]]] = 0.0
     lbx[idx_dt], ubx[idx_dt] = dt_bounds[0] / _DT_REF_S, dt_bounds[1] / _DT_REF_S
     lbx[idx_v], ubx[idx_v] = 0.0, np.inf
@@ -371,7 +459,7 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, guess: S
     x0[idx_v] = v_guess
     weights = np.zeros(layout.n_variables)
     weights[idx_dt] = _DT_REF_S * layout.intervals  # eq. 11: T_f = Σ_p n_p Δt_p
-    nlp = assemble_nlp(layout.n_variables, weights, blocks, jit)
+    nlp = assemble_nlp(layout.n_variables, weights, blocks, jit, cache_dir)
     return _Nlp(nlp, np.clip(x0, lbx, ubx), lbx, ubx)
 
 

@@ -12,6 +12,7 @@ import pytest
 from planner_cases import ik_waypoints
 
 from planners.errors import PlanningError
+from planners.nlp_blocks import compiler_available
 from planners.robot import load_robot
 from planners.trajectory import distance_to_curve, waypoint_curve
 from planners.trajectory_optimization import plan_time_optimal
@@ -169,7 +170,56 @@ def test_bad_options_raise(robot, waypoints):
         plan_time_optimal(robot, waypoints, torque_fraction=1.5, jit=False)
 
 
+def test_midpoint_torque_bound_is_added_when_violated(robot, waypoints, solved):
+    """At 20 % of the effort the grid-only solve leaves a midpoint torque above its bound; the
+    planner solves again with midpoints bounded and ends inside, at the optimum of the problem
+    bounded everywhere from the start (T_f to the solver tolerance; v_d is not unique here:
+    with ramp end stages several speeds give the same T_f). With the default 70 % one solve
+    suffices and the midpoint torques are inside anyway (test above)."""
+    assert solved.stats.solves == 1
+    tau_max = 0.2 * robot.effort_limits
+    lazy = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS,
+                             torque_fraction=0.2, jit=False)
+    eager = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS,
+                              torque_fraction=0.2, jit=False, midpoint_torque="always")
+    assert lazy.stats.solves == 2 and eager.stats.solves == 1
+    for traj in (lazy, eager):
+        assert np.all(np.abs(traj.tau_mid) <= tau_max * (1 + 1e-6))
+        assert np.all(np.abs(traj.tau_grid) <= tau_max * (1 + 1e-6))
+    assert lazy.duration_s == pytest.approx(eager.duration_s, rel=1e-7)
+    with pytest.raises(PlanningError, match="midpoint_torque must be one of"):
+        plan_time_optimal(robot, waypoints, midpoint_torque="never", jit=False)
+
+
 def test_infeasible_problem_names_status_and_constraint(robot, waypoints):
-    with pytest.raises(PlanningError, match=r"Infeasible_Problem_Detected.*torque bound"):
+    """Δt_p ≤ 10 ms leaves 0.12 s for the whole path: beyond the acceleration limits."""
+    with pytest.raises(PlanningError, match=r"IPOPT failed with status [A-Z][A-Za-z_]+: most "
+                                            r"violated constraint group: [a-z]"):
         plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS,
-                          torque_fraction=0.01, jit=False)
+                          dt_bounds_s=(1e-4, 1e-2), jit=False)
+
+
+def test_gravity_at_a_rest_end_over_the_bound_is_named_before_solving(robot, waypoints):
+    with pytest.raises(PlanningError, match=r"at rest at waypoint 0 joint shoulder_lift_joint "
+                                            r"holds [0-9.]+ N m of gravity torque"):
+        plan_time_optimal(robot, waypoints, torque_fraction=0.01, jit=False)
+
+
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler")
+def test_compiled_cached_derivatives_give_the_same_plan(robot, waypoints, solved, tmp_path):
+    """The jit path (compiled derivative blocks, cached by a hash of their source) solves the
+    same NLP: the same iterates up to round-off, so the same optimum to
+    the solver tolerance; a second plan with other waypoints of the same robot and grid reuses
+    the cached libraries instead of compiling again."""
+    first = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=True,
+                              jit_cache=tmp_path)
+    libraries = sorted(tmp_path.iterdir())
+    assert libraries and all(p.suffix == ".so" for p in libraries)
+    assert first.speed_mps == pytest.approx(solved.speed_mps, rel=1e-6)
+    np.testing.assert_allclose(first.q_grid, solved.q_grid, atol=1e-6)
+    stamps = [p.stat().st_mtime_ns for p in libraries]
+    other = waypoints.copy()
+    other[1:-1] += 0.01  # other waypoints, same robot and grid: same compiled code
+    plan_time_optimal(robot, other, intervals_per_stage=N_INTERVALS, jit=True, jit_cache=tmp_path)
+    assert sorted(tmp_path.iterdir()) == libraries
+    assert [p.stat().st_mtime_ns for p in libraries] == stamps

@@ -29,6 +29,12 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--end-stages", choices=("ramp", "strict"), default="ramp",
                         help="ramp: first/last stage with speed <= v_d (default); strict: "
                              "speed = v_d everywhere except the two rest nodes")
+    parser.add_argument("--midpoint-torque", choices=("on-violation", "always"),
+                        default="on-violation",
+                        help="torque bounds at interval midpoints: added (and solved again) "
+                             "when the grid-bounded solution violates one (default), or always")
+    parser.add_argument("--no-jit-cache", action="store_true",
+                        help="compile the derivative code afresh instead of reusing the cache")
     parser.add_argument("--dense-per-interval", type=int, default=10,
                         help="eq. 12 samples per grid interval in the output (default 10)")
     parser.add_argument("--out", type=Path, required=True, help="output .npz")
@@ -57,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
         traj = plan_time_optimal(
             robot, waypoints, intervals_per_stage=args.intervals_per_stage,
             torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
-            ramp_end_stages=args.end_stages == "ramp", verbose=args.verbose)
+            ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
+            jit_cache=not args.no_jit_cache, verbose=args.verbose)
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
         print(f"surface-finish plan: {exc}", file=sys.stderr)
@@ -73,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         "success": traj.stats.success,
         "solver_status": traj.stats.status,
         "iterations": traj.stats.iterations,
+        "solves": traj.stats.solves,
         "speed_mps": traj.speed_mps,
         "duration_s": traj.duration_s,
         "solve_time_s": traj.stats.solve_time_s,
