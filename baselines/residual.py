@@ -80,7 +80,10 @@ class ResidualSettings:
 
     base: str = "reference"  # base controller: one of BASE_POLICIES
     force_scale_N: float = 2.0  # |Δf| at |a_0| = 1 [N]
-    force_offset_time_constant_s: float = 0.1  # low-pass of Δf towards a_0 · scale [s]
+    # low-pass of Δf towards a_0 · scale [s]: at 0.1 s the policy's step-to-step changes became
+    # force ripple (bench_residual, SAC: -28 % force RMSE at 0.1 s and gamma 0.98, -32 % at
+    # 0.5 s and 0.98, -44 % at 0.3 s and 0.99)
+    force_offset_time_constant_s: float = 0.3
     linear_scale_mps: float = 0.005  # tool-frame linear velocity at |a| = 1 [m/s]
     angular_scale_rad_s: float = 0.05  # tool-frame angular velocity at |a| = 1 [rad/s]
     force_reward_scale: float = 1.0  # multiplies the env's force reward term (1: unshaped)

@@ -72,7 +72,7 @@ class TrainingSettings:
     robot: str = "ur10"
     net_arch: tuple[int, ...] = (128, 128)
     learning_rate: float = 3e-4
-    gamma: float = 0.98  # horizon ~ 50 steps = 0.4 s at 125 Hz: a few force-loop time constants
+    gamma: float = 0.99  # horizon ~ 100 steps = 0.8 s at 125 Hz: a few force-offset time constants
     batch_size: int = 256
     buffer_size: int = 200_000
     learning_starts: int = 5_000
@@ -105,6 +105,9 @@ class TrainingSettings:
             raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
         if not all(int(n) >= 1 for n in self.net_arch):
             raise ValueError(f"net_arch must be positive layer sizes, got {self.net_arch}")
+        if not (0.0 < self.gamma <= 1.0 and self.learning_rate > 0.0):
+            raise ValueError(f"need 0 < gamma <= 1 and learning_rate > 0, got gamma "
+                             f"{self.gamma}, learning_rate {self.learning_rate}")
 
 
 @dataclass(frozen=True)

@@ -43,9 +43,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--learning-starts", type=int, default=5_000)
     p.add_argument("--force-reward-scale", type=float, default=25.0,
                    help="shaping: the env's force reward term times this (1: env reward)")
-    p.add_argument("--linear-scale", type=float, default=0.005, help="[m/s] at full residual")
-    p.add_argument("--angular-scale", type=float, default=0.05, help="[rad/s] at full residual")
-    p.add_argument("--periodic-eval-episodes", type=int, default=5)
+    p.add_argument("--linear-scale", type=float, default=0.0,
+                   help="[m/s] at full residual (default 0: force-only residual; e.g. 0.005)")
+    p.add_argument("--angular-scale", type=float, default=0.0,
+                   help="[rad/s] at full residual (default 0; e.g. 0.05)")
+    p.add_argument("--force-offset-time-constant", type=float, default=0.3,
+                   help="[s] low-pass of the force offset towards the agent's target")
+    p.add_argument("--gamma", type=float, default=0.99, help="discount factor")
+    p.add_argument("--periodic-eval-episodes", type=int, default=10)
     p.add_argument("--select", choices=["best", "final"], default="best",
                    help="score DIR/best (lowest periodic-eval force RMSE) or the final model")
     p.add_argument("--out", default="/tmp/bench_residual", help="one sub-directory per base")
@@ -62,10 +67,11 @@ def run_base(args: argparse.Namespace, base: str) -> dict:
     settings = TrainingSettings(
         algo=args.algo, scenario=args.scenario, timesteps=args.timesteps, seed=args.seed,
         eval_every_steps=args.eval_every, learning_starts=args.learning_starts,
-        eval_episodes=args.periodic_eval_episodes,
+        eval_episodes=args.periodic_eval_episodes, gamma=args.gamma,
         progress_bar=not args.no_progress)
     residual = ResidualSettings(base=base, force_reward_scale=args.force_reward_scale,
                                 linear_scale_mps=args.linear_scale,
+                                force_offset_time_constant_s=args.force_offset_time_constant,
                                 angular_scale_rad_s=args.angular_scale)
     out = Path(args.out) / f"{args.algo}_{base}"
     t0 = time.perf_counter()

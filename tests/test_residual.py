@@ -174,6 +174,8 @@ def test_settings_reject_bad_options_with_the_valid_ones():
         algorithm_class("a2c")
     with pytest.raises(ValueError, match="valid scenarios"):
         TrainingSettings(scenario="windy")
+    with pytest.raises(ValueError, match="gamma"):
+        TrainingSettings(gamma=1.5)
     ppo = algorithm_kwargs(TrainingSettings(algo="ppo", n_steps=64, batch_size=256))
     assert ppo["n_steps"] == 64 and ppo["batch_size"] == 64 and "buffer_size" not in ppo
     with pytest.raises(ValueError, match="ResidualEnv wraps a SurfaceFinishEnv"):

@@ -21,6 +21,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--base", default="reference", help="base controller: reference | naive")
     p.add_argument("--force-scale", type=float, default=2.0,
                    help="force setpoint correction at full residual [N] (default 2)")
+    p.add_argument("--force-offset-time-constant", type=float, default=0.3,
+                   help="low-pass of the force offset towards the agent's target [s] "
+                        "(default 0.3)")
     p.add_argument("--linear-scale", type=float, default=0.0,
                    help="tool-frame linear velocity at full residual [m/s] (default 0: "
                         "force-only residual, the best in the benchmark; e.g. 0.005)")
@@ -31,10 +34,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="reward shaping: multiply the env's force term (default 25, as in "
                         "benchmarks/bench_residual.py: at weight 1 a 1 N error costs 0.01 per "
                         "step and drowns in the path term; 1: the env reward exactly)")
+    p.add_argument("--gamma", type=float, default=0.99, help="discount factor (default 0.99)")
     p.add_argument("--learning-starts", type=int, default=5_000,
                    help="off-policy: random steps before learning (default 5000)")
     p.add_argument("--eval-every", type=int, default=10_000, help="env steps between evals")
-    p.add_argument("--eval-episodes", type=int, default=3, help="episodes per evaluation")
+    p.add_argument("--eval-episodes", type=int, default=10,
+                   help="episodes per periodic evaluation (default 10; best/ is chosen on them)")
     p.add_argument("--checkpoint-every", type=int, default=50_000,
                    help="env steps between checkpoints")
     p.add_argument("--tensorboard", action="store_true",
@@ -51,10 +56,12 @@ def run(args: argparse.Namespace) -> int:
         settings = TrainingSettings(
             algo=args.algo, scenario=args.scenario, timesteps=args.timesteps,
             n_envs=args.n_envs, seed=args.seed, robot=args.robot,
-            learning_starts=args.learning_starts, eval_every_steps=args.eval_every,
+            gamma=args.gamma, learning_starts=args.learning_starts,
+            eval_every_steps=args.eval_every,
             eval_episodes=args.eval_episodes, checkpoint_every_steps=args.checkpoint_every,
             tensorboard=args.tensorboard, progress_bar=not args.no_progress)
         residual = ResidualSettings(base=args.base, force_scale_N=args.force_scale,
+                                    force_offset_time_constant_s=args.force_offset_time_constant,
                                     linear_scale_mps=args.linear_scale,
                                     angular_scale_rad_s=args.angular_scale,
                                     force_reward_scale=args.force_reward_scale)
