@@ -83,7 +83,7 @@ from planners.trajectory import (
 DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
 SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece (extrapolated)
 _DT_REF_S = 0.01  # Δt variables are scaled by this (the paper's initial Δt)
-_JIT_MIN_GRID = 200  # automatic jit only pays for its compile time (~2 s) on large problems
+_JIT_MIN_GRID = 200  # automatic jit pays for its compile time (~1 s, then cached) on large grids
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 MIDPOINT_TORQUE_MODES = ("on-violation", "always")
 _MIDPOINT_TORQUE_SLACK = 1e-6  # relative excess of a midpoint torque that triggers the re-solve
