@@ -185,12 +185,13 @@ def verify(robot: RobotModel, traj: OptimalTrajectory, waypoints: np.ndarray) ->
 
 
 def run_case(case: str, robot: RobotModel, waypoints: np.ndarray, cache: str,
-             cache_dir: str) -> BenchRow:
+             cache_dir: str, peer: tuple[float, float, float, float]) -> BenchRow:
+    """Plan once (``cache``: cold or warm in ``cache_dir``); ``peer``: ``peer_speed``'s result."""
     t0 = time.perf_counter()
     traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
                              jit_cache=cache_dir)
     total = time.perf_counter() - t0
-    v_peer, v_int, v_in, v_out = peer_speed(robot, waypoints)
+    v_peer, v_int, v_in, v_out = peer
     st = traj.stats
     return BenchRow(case, cache, len(waypoints), st.n_variables, st.build_time_s, st.iterations,
                     st.solve_time_s, total, traj.speed_mps, traj.duration_s, v_peer, v_int, v_in,
@@ -214,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as cache_dir:
         for case in cases:
-            rows += [run_case(*case, cache, cache_dir) for cache in ("cold", "warm")]
+            peer = peer_speed(*case[1:])  # the fixed spline's: the same for both runs
+            rows += [run_case(*case, cache, cache_dir, peer) for cache in ("cold", "warm")]
     header = (f"{'case':16s} {'cache':5s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} "
               f"{'solve':>6s} {'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} "
               f"{'tau_x':>7s} {'spread':>8s} {'wp_err':>8s} {'dev':>8s}")
