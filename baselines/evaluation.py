@@ -28,7 +28,7 @@ class EvaluationResult:
     frames: list[np.ndarray] = field(default_factory=list)  # of the first episode, if asked
 
 
-def evaluate_policy(
+def evaluate_episodes(
     env: SurfaceFinishEnv,
     policy: Policy,
     episodes: int = 1,

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from planners.controller import (
@@ -58,7 +59,9 @@ class ControllerPolicy:
         batched = obs.ndim == 2
         obs = obs.reshape(-1, obs.shape[-1])
         n = obs.shape[0]
-        starts = (np.ones(n, dtype=bool) if episode_start is None
+        # sb3-contrib's recurrent protocol: None means "not a start"; a controller starts on
+        # its first call and wherever episode_start is true.
+        starts = (np.zeros(n, dtype=bool) if episode_start is None
                   else np.broadcast_to(np.asarray(episode_start, dtype=bool), (n,)))
         while len(self._controllers) < n:
             self._controllers.append(None)
@@ -77,9 +80,11 @@ class ControllerPolicy:
         return (actions if batched else actions[0]), state
 
 
-def reference_policy(env: SurfaceFinishEnv, gains: ControllerGains | None = None,
+def reference_policy(env: gym.Env, gains: ControllerGains | None = None,
                      hold_tool_axis: bool = True) -> ControllerPolicy:
-    """The paper's converging-path + impedance controller on ``env``'s task."""
+    """The paper's converging-path + impedance controller on ``env``'s task (``env`` may be
+    wrapped: the task is read from ``env.unwrapped``)."""
+    env = _surface_finish_env(env)
     robot, path = env.robot, env.task.path
     gains = ControllerGains() if gains is None else gains
 
@@ -89,8 +94,10 @@ def reference_policy(env: SurfaceFinishEnv, gains: ControllerGains | None = None
     return ControllerPolicy(make, robot.velocity_limits, env.dt)
 
 
-def naive_policy(env: SurfaceFinishEnv, gains: ControllerGains | None = None) -> ControllerPolicy:
-    """Nearest-point proportional tracking with the same force loop, no converging path."""
+def naive_policy(env: gym.Env, gains: ControllerGains | None = None) -> ControllerPolicy:
+    """Nearest-point proportional tracking with the same force loop, no converging path
+    (``env`` may be wrapped)."""
+    env = _surface_finish_env(env)
     robot, path = env.robot, env.task.path
     gains = ControllerGains() if gains is None else gains
 
@@ -98,3 +105,12 @@ def naive_policy(env: SurfaceFinishEnv, gains: ControllerGains | None = None) ->
         return NaiveController(robot, path, gains, env.force_target_N)
 
     return ControllerPolicy(make, robot.velocity_limits, env.dt)
+
+
+def _surface_finish_env(env: gym.Env) -> SurfaceFinishEnv:
+    """The ``SurfaceFinishEnv`` under any wrappers; ``TypeError`` naming what was given."""
+    inner = getattr(env, "unwrapped", env)
+    if not isinstance(inner, SurfaceFinishEnv):
+        raise TypeError(f"a controller policy needs a SurfaceFinishEnv (or a wrapper of one), "
+                        f"got {type(inner).__name__}")
+    return inner

@@ -235,7 +235,7 @@ class ResidualPolicy:
     """A trained residual agent + its base controller as one policy on the plain env.
 
     ``predict(obs, state, episode_start, deterministic)`` takes the env observation (28,) of
-    one env and returns the full env action (6,) (base + residual), as ``evaluate_policy``
+    one env and returns the full env action (6,) (base + residual), as ``evaluate_episodes``
     expects. ``model`` is an SB3 model; ``normalizer`` its ``VecNormalize`` (or None).
     """
 

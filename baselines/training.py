@@ -198,12 +198,12 @@ class _ReturnRecorder:
 
 
 def evaluate_with_return(env: Any, policy: Any, episodes: int, seed: int) -> dict[str, float]:
-    """``baselines.evaluation.evaluate_policy`` metrics of ``policy`` on ``env`` (seeds
+    """``baselines.evaluation.evaluate_episodes`` metrics of ``policy`` on ``env`` (seeds
     ``seed``...) plus ``return_mean`` / ``return_std`` (env reward summed per episode)."""
-    from baselines.evaluation import evaluate_policy
+    from baselines.evaluation import evaluate_episodes
 
     recorder = _ReturnRecorder(env)
-    result = evaluate_policy(recorder, policy, episodes, seed)
+    result = evaluate_episodes(recorder, policy, episodes, seed)
     metrics = {k: float(result.metrics[k]) for k in EVAL_METRICS}
     metrics["return_mean"] = float(np.mean(recorder.returns))
     metrics["return_std"] = float(np.std(recorder.returns))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from baselines.evaluation import evaluate_policy
+from baselines.evaluation import evaluate_episodes
 from baselines.policies import naive_policy, reference_policy
 from surface_finish_env.scenarios import make_scenario_env
 
@@ -35,7 +35,7 @@ def main() -> None:
                     ("two-angle", lambda e: reference_policy(e, hold_tool_axis=False)),
                     ("naive", naive_policy))
         for name, make in policies:
-            metrics = evaluate_policy(env, make(env), args.episodes, seed=0).metrics
+            metrics = evaluate_episodes(env, make(env), args.episodes, seed=0).metrics
             results[f"{scenario}/{name}"] = metrics
             print(f"{scenario:13s} {name:9s} " + " ".join(f"{metrics[c]:14.4g}" for c in COLUMNS))
     if args.json:

@@ -1,6 +1,6 @@
 """Benchmark of the multi-stage time-optimal planner (EQUATIONS.md §2).
 
-For the task's waypoints (``surface_finish_env.waypoints.blade_waypoints``): 44 on the UR10's
+For the task's waypoints (``planners.programs.weave_waypoints``): 44 on the UR10's
 blade and 7 on the UR5's:
 
 1. build time, IPOPT iterations, solve wall, total wall, v_d; each case twice: ``cold`` (an
@@ -68,10 +68,10 @@ class BenchRow:
 
 def blade_case(robot: RobotModel, count: int) -> tuple[str, np.ndarray]:
     """The task's waypoints: ``count`` points of the finishing path on the blade."""
-    from surface_finish_env.task import default_workpiece
-    from surface_finish_env.waypoints import blade_waypoints
+    from planners.parts import default_workpiece
+    from planners.programs import weave_waypoints
 
-    return f"{robot.name} blade", blade_waypoints(robot, count, default_workpiece(robot.name)).q
+    return f"{robot.name} blade", weave_waypoints(robot, count, default_workpiece(robot.name)).q
 
 
 # --- peer: constant tool speed on the fixed joint spline -----------------------------------

@@ -12,6 +12,7 @@ import pinocchio as pin
 from gymnasium import spaces
 
 from planners.inverse_kinematics import solve_tcp_ik
+from planners.parts import Workpiece
 from planners.robot import ROBOT_URDFS, RobotModel, ToolSpec, load_robot
 from planners.vector3 import cross3
 from surface_finish_env import mjcf
@@ -23,7 +24,6 @@ from surface_finish_env.force_sensing import (
 from surface_finish_env.planned_task import planned_task
 from surface_finish_env.task import FinishingTask, spline_task
 from surface_finish_env.tool_friction import tool_friction
-from surface_finish_env.workpiece import Workpiece
 
 OBSERVATION_LAYOUT = (
     ("joint_position_rad", 6),

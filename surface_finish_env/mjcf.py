@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from planners.parts import Workpiece
 from planners.robot import ARM_JOINT_NAMES, RobotModel, ur_description_dir
-from surface_finish_env.workpiece import Workpiece
 
 SERVO_BANDWIDTH_RAD_S = 150.0
 """Bandwidth of each joint's position servo (critically damped): ~7 ms to track a velocity."""
@@ -192,8 +192,9 @@ def build_model(
     wp_body = spec.worldbody.add_body(name=WORKPIECE_BODY, mocap=True,
                                       pos=workpiece.p_world_workpiece.tolist(),
                                       quat=_quat_from_matrix(workpiece.R_world_workpiece).tolist())
+    cx, cy = workpiece.heightfield_centre_m
     wp_body.add_geom(name=WORKPIECE_GEOM, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="blade",
-                     pos=[0.0, 0.0, z_offset], condim=1, contype=1, conaffinity=1,
+                     pos=[float(cx), float(cy), z_offset], condim=1, contype=1, conaffinity=1,
                      rgba=[0.55, 0.6, 0.7, 1.0])
 
     # Display only: a floor and lights.

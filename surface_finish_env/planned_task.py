@@ -1,6 +1,6 @@
 """The default task: the paper's planned path on the blade, shipped as package data.
 
-waypoints (``waypoints.blade_waypoints``) → time-optimal trajectory (``planners``) →
+waypoints (``planners.programs.weave_waypoints``) → time-optimal trajectory (``planners``) →
 Cartesian path at v_d (Algorithm 1). Planning takes seconds, so the result ships in
 ``surface_finish_env/data/<robot>_planned_task.npz``, written by
 ``scripts/regenerate_planned_tasks.py``; ``tests/test_planned_task.py`` checks that it
@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
+from planners.parts import default_workpiece
+from planners.programs import DEFAULT_WAYPOINT_COUNT, weave_waypoints
 from planners.robot import RobotModel, load_robot
-from surface_finish_env.task import FinishingTask, default_workpiece, waypoint_curve_path
-from surface_finish_env.waypoints import blade_waypoints
+from surface_finish_env.task import FinishingTask, waypoint_curve_path
 
-DEFAULT_WAYPOINT_COUNT = 44
 DEFAULT_TORQUE_FRACTION = 0.7
 
 
@@ -106,7 +106,7 @@ def plan_blade_task(
     """Plan the blade task from scratch: (PlannedTaskData, OptimalTrajectory)."""
     from planners.trajectory_optimization import plan_time_optimal
 
-    waypoints = blade_waypoints(robot, count, default_workpiece(robot.name))
+    waypoints = weave_waypoints(robot, count, default_workpiece(robot.name))
     trajectory = plan_time_optimal(robot, waypoints.q, torque_fraction=torque_fraction,
                                    **planner_options)
     points, axes = trajectory.cartesian_samples(robot)

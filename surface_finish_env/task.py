@@ -2,26 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
+from planners.parts import Workpiece, default_workpiece
+from planners.programs import DEFAULT_WAYPOINT_COUNT, weave_waypoints
 from planners.robot import RobotModel
-from surface_finish_env.waypoints import blade_waypoints
-from surface_finish_env.workpiece import Workpiece
-
-DEFAULT_WORKPIECE_POSITION = {"ur10": (0.85, 0.0, 0.05), "ur5": (0.5, 0.0, 0.05)}
-"""Where the blade sits in front of each robot (workpiece origin in the base frame) [m]."""
-
-
-def default_workpiece(robot_name: str) -> Workpiece:
-    """The blade placed within reach of ``robot_name``."""
-    if robot_name not in DEFAULT_WORKPIECE_POSITION:
-        raise ValueError(
-            f"unknown robot {robot_name!r}; valid robots: {sorted(DEFAULT_WORKPIECE_POSITION)}"
-        )
-    return Workpiece(p_world_workpiece=np.array(DEFAULT_WORKPIECE_POSITION[robot_name]))
 
 
 @dataclass(frozen=True)
@@ -35,7 +23,7 @@ class FinishingTask:
 
     path: ArcLengthPath
     q_start: np.ndarray
-    workpiece: Workpiece = field(default_factory=Workpiece)
+    workpiece: Workpiece
     waypoints_q: np.ndarray | None = None  # (N, 6) joint waypoints the path was made from
 
 
@@ -48,11 +36,12 @@ def waypoint_curve_path(
                                      tool_axes_world)
 
 
-def spline_task(robot: RobotModel, speed_mps: float = 0.1, count: int = 44) -> FinishingTask:
+def spline_task(robot: RobotModel, speed_mps: float = 0.1,
+                count: int = DEFAULT_WAYPOINT_COUNT) -> FinishingTask:
     """The task without the planner: the arc-length spline through the blade's surface
     waypoints at ``speed_mps``, tool axis along the surface normal."""
     workpiece = default_workpiece(robot.name)
-    waypoints = blade_waypoints(robot, count, workpiece)
+    waypoints = weave_waypoints(robot, count, workpiece)
     path = waypoint_curve_path(waypoints.path.points_world, -waypoints.path.normals_world,
                                speed_mps)
     return FinishingTask(path, waypoints.q[0].copy(), workpiece, waypoints.q)

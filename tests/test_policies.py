@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from baselines.evaluation import evaluate_policy
+from baselines.evaluation import evaluate_episodes
 from baselines.policies import naive_policy, reference_policy
 from surface_finish_env.env import OBSERVATION_SIZE
 from surface_finish_env.scenarios import SCENARIOS, make_scenario_env, scenario_options
@@ -63,7 +63,7 @@ def test_sb3_evaluate_policy_scores_the_reference():
 @pytest.fixture(scope="module")
 def nominal_metrics():
     env = make_scenario_env("nominal")
-    return evaluate_policy(env, reference_policy(env), episodes=1, seed=0).metrics
+    return evaluate_episodes(env, reference_policy(env), episodes=1, seed=0).metrics
 
 
 def test_reference_meets_the_nominal_targets(nominal_metrics):
@@ -78,8 +78,8 @@ def test_reference_meets_the_nominal_targets(nominal_metrics):
 
 def test_reference_lands_softly_and_naive_does_not():
     env = make_scenario_env("recontact")
-    ref = evaluate_policy(env, reference_policy(env), episodes=1, seed=0).metrics
-    naive = evaluate_policy(env, naive_policy(env), episodes=1, seed=0).metrics
+    ref = evaluate_episodes(env, reference_policy(env), episodes=1, seed=0).metrics
+    naive = evaluate_episodes(env, naive_policy(env), episodes=1, seed=0).metrics
     assert ref["completion_rate"] == 1.0
     assert 0.0 < ref["impact_normal_velocity_mps"] <= 0.005
     assert naive["impact_normal_velocity_mps"] >= 3.0 * ref["impact_normal_velocity_mps"]
@@ -95,7 +95,7 @@ def test_tool_axis_hold_keeps_the_tool_on_the_normal(nominal_metrics):
     """Beyond the paper: eq. 30 alone steers only the direction of travel; on the twisted
     blade the tool then tilts off the normal by degrees, the hold keeps it within ~0.2°."""
     env = make_scenario_env("nominal")
-    two_angle = evaluate_policy(env, reference_policy(env, hold_tool_axis=False), episodes=1,
+    two_angle = evaluate_episodes(env, reference_policy(env, hold_tool_axis=False), episodes=1,
                                 seed=0).metrics
     assert nominal_metrics["tool_axis_error_rad"] < 0.01
     assert two_angle["tool_axis_error_rad"] > 10.0 * nominal_metrics["tool_axis_error_rad"]

@@ -5,9 +5,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from planners.parts import default_workpiece
 from planners.robot import ToolSpec, load_robot
 from surface_finish_env import mjcf
-from surface_finish_env.task import default_workpiece
 
 
 @pytest.fixture(scope="module", params=["ur10", "ur5"])

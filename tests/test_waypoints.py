@@ -3,21 +3,20 @@
 import numpy as np
 import pytest
 
-from planners.robot import load_robot
-from surface_finish_env.task import default_workpiece
-from surface_finish_env.waypoints import (
+from planners.parts import BladeGeometry, Workpiece, default_workpiece
+from planners.programs import (
     UnreachableWaypointError,
-    blade_waypoints,
-    finishing_path,
     joint_waypoints,
+    weave_path,
+    weave_waypoints,
 )
-from surface_finish_env.workpiece import Workpiece
+from planners.robot import load_robot
 
 
 @pytest.mark.parametrize("robot_name, count", [("ur10", 44), ("ur5", 7)])
 def test_ik_round_trip_on_one_branch(robot_name, count):
     robot = load_robot(robot_name)
-    result = blade_waypoints(robot, count, default_workpiece(robot_name))
+    result = weave_waypoints(robot, count, default_workpiece(robot_name))
     assert result.q.shape == (count, 6)
     for q, p, R in zip(result.q, result.path.points_world, result.path.R_world_tool, strict=True):
         T = robot.tcp_pose(q)
@@ -31,7 +30,7 @@ def test_ik_round_trip_on_one_branch(robot_name, count):
 
 def test_tool_frames_follow_the_surface():
     workpiece = default_workpiece("ur10")
-    path = finishing_path(workpiece, 44)
+    path = weave_path(workpiece, 44)
     steps = np.linalg.norm(np.diff(path.points_world, axis=0), axis=1)
     # equal arc length along the surface curve: chords of equal length to < 0.1 %
     assert steps.std() / steps.mean() < 1e-3
@@ -47,6 +46,6 @@ def test_tool_frames_follow_the_surface():
 
 def test_unreachable_point_is_named():
     robot = load_robot("ur5")
-    far_away = Workpiece(p_world_workpiece=np.array([1.5, 0.0, 0.05]))
+    far_away = Workpiece.placed(BladeGeometry(), (1.5, 0.0, 0.05))
     with pytest.raises(UnreachableWaypointError, match=r"waypoint 0 at \[.*\] m .*residual"):
-        joint_waypoints(robot, finishing_path(far_away, 5))
+        joint_waypoints(robot, weave_path(far_away, 5))

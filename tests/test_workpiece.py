@@ -6,11 +6,10 @@ import pinocchio as pin
 import pytest
 
 from planners.inverse_kinematics import solve_tcp_ik
+from planners.parts import BladeGeometry, default_workpiece
+from planners.programs import DEFAULT_SEED_Q
 from planners.robot import load_robot
 from surface_finish_env import mjcf
-from surface_finish_env.task import default_workpiece
-from surface_finish_env.waypoints import DEFAULT_SEED_Q
-from surface_finish_env.workpiece import BladeGeometry, Workpiece
 
 
 def test_gradient_and_hessian_match_finite_differences():
@@ -40,7 +39,7 @@ def test_blade_is_concave_somewhere():
 
 @pytest.mark.parametrize("distance", [0.0, 0.004, -0.002, 0.03])
 def test_closest_point_of_normal_offset(distance):
-    wp = Workpiece().displaced([0.004, -0.003, 0.002], [0.01, -0.02, 0.03])
+    wp = default_workpiece("ur10").displaced([0.004, -0.003, 0.002], [0.01, -0.02, 0.03])
     for x, y in [(0.05, -0.2), (-0.06, 0.15), (0.0, 0.0)]:
         foot, normal = wp.surface_point(x, y)
         result = wp.closest_point(foot + distance * normal)
@@ -84,10 +83,10 @@ def test_heightfield_contacts_lie_on_the_analytic_surface():
 
 
 def test_heightfield_samples_the_surface():
-    wp = Workpiece()
+    wp = default_workpiece("ur10")
     data, size, z_offset = wp.heightfield(33, 17)
     assert data.min() == 0.0 and data.max() == 1.0
     x = np.linspace(-size[0], size[0], 17)
     y = np.linspace(-size[1], size[1], 33)
     heights = z_offset + data * size[2]
-    np.testing.assert_allclose(heights, wp.geometry.height(x[None, :], y[:, None]), atol=1e-12)
+    np.testing.assert_allclose(heights, wp.surface.height(x[None, :], y[:, None]), atol=1e-12)

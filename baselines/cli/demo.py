@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from baselines.cli.evaluate import print_metrics
-    from baselines.evaluation import evaluate_policy
+    from baselines.evaluation import evaluate_episodes
     from baselines.plots import save_gif, save_plots
     from baselines.policies import naive_policy, reference_policy
     from planners.robot import load_robot
@@ -48,9 +48,9 @@ def run(args: argparse.Namespace) -> int:
     env = make_scenario_env(args.scenario, robot=args.robot, task=task,
                             render_mode="rgb_array" if args.video else None)
     every = max(1, round(1.0 / (env.dt * 25))) if args.video else 0
-    result = evaluate_policy(env, reference_policy(env), args.episodes, seed=0,
+    result = evaluate_episodes(env, reference_policy(env), args.episodes, seed=0,
                              record_frames_every=every)
-    naive = evaluate_policy(env, naive_policy(env), args.episodes, seed=0)
+    naive = evaluate_episodes(env, naive_policy(env), args.episodes, seed=0)
     print_metrics(result.metrics, title="[3/3] reference (converging path + impedance)")
     keys = ("completion_rate", "force_rmse_N", "path_rmse_m", "speed_rmse_rel",
             "tool_axis_error_rad", "removal_uniformity_cov")

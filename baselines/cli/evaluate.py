@@ -26,7 +26,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.evaluation import evaluate_policy
+    from baselines.evaluation import evaluate_episodes
     from baselines.plots import save_gif, save_plots
     from baselines.policy_loading import PolicyLoadError, load_policy
 
@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"surface-finish evaluate: {exc}", file=sys.stderr)
         return 2
     every = max(1, round(1.0 / (env.dt * 25))) if args.video else 0  # 25 frames/s
-    result = evaluate_policy(env, policy, args.episodes, args.seed,
+    result = evaluate_episodes(env, policy, args.episodes, args.seed,
                              progress=not args.no_progress, record_frames_every=every,
                              action_hook=action_hook)
     print_metrics(result.metrics, title=f"{args.policy} on {args.scenario}")

@@ -18,13 +18,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from planners.parts import default_workpiece
+    from planners.programs import UnreachableWaypointError, weave_waypoints
     from planners.robot import load_robot
-    from surface_finish_env.task import default_workpiece
-    from surface_finish_env.waypoints import UnreachableWaypointError, blade_waypoints
 
     robot = load_robot(args.robot)
     try:
-        waypoints = blade_waypoints(robot, args.count, default_workpiece(args.robot))
+        waypoints = weave_waypoints(robot, args.count, default_workpiece(args.robot))
     except (UnreachableWaypointError, ValueError) as exc:
         print(f"surface-finish waypoints: {exc}", file=sys.stderr)
         return 2

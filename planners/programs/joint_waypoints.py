@@ -1,4 +1,4 @@
-"""The finishing path on the blade and its joint waypoints (surface points -> tool poses -> IK)."""
+"""Joint waypoints of a finishing path: tool poses on the surface -> IK on one branch."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ import pinocchio as pin
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.robot import RobotModel
-from surface_finish_env.workpiece import Workpiece
 
 # A configuration of a UR10/UR5 with the tool pointing down in front of the base: the IK seed of
 # the first waypoint (the rest are seeded by their predecessor, which keeps one branch).
@@ -28,6 +27,19 @@ class FinishingPath:
     normals_world: np.ndarray  # (N, 3) unit outward surface normals
     R_world_tool: np.ndarray  # (N, 3, 3) tool frames: z = -normal, y along travel
 
+    @classmethod
+    def along(cls, points_world: np.ndarray, normals_world: np.ndarray,
+              travel_world: np.ndarray) -> FinishingPath:
+        """Tool frames at surface points: z into the surface (-normal), y along the direction
+        of travel made normal to z, x = y × z."""
+        z_tool = -np.asarray(normals_world, dtype=float)
+        travel = np.asarray(travel_world, dtype=float)
+        y_tool = travel - np.sum(travel * z_tool, axis=1, keepdims=True) * z_tool
+        y_tool /= np.linalg.norm(y_tool, axis=1, keepdims=True)
+        x_tool = np.cross(y_tool, z_tool)
+        return cls(np.asarray(points_world, dtype=float), -z_tool,
+                   np.stack([x_tool, y_tool, z_tool], axis=2))
+
 
 @dataclass(frozen=True)
 class JointWaypoints:
@@ -35,46 +47,6 @@ class JointWaypoints:
     path: FinishingPath
     position_errors_m: np.ndarray  # (N,) IK residuals
     rotation_errors_rad: np.ndarray  # (N,)
-
-
-def finishing_path(
-    workpiece: Workpiece,
-    count: int = 44,
-    span_range_m: tuple[float, float] = (-0.22, 0.22),
-    chord_centre_m: float = 0.02,
-    chord_amplitude_m: float = 0.03,
-) -> FinishingPath:
-    """``count`` surface points, equally spaced in arc length, along a path that runs along the
-    span and weaves across the chord: x(y) = chord_centre + chord_amplitude sin(pi y / y_end)
-    in the workpiece frame. The tool z axis points into the surface (-normal) and its y axis along
-    the direction of travel."""
-    if count < 2:
-        raise ValueError(f"count must be >= 2, got {count}")
-    y0, y1 = span_range_m
-    half_span = 0.5 * workpiece.geometry.span_m
-    if not (-half_span < y0 < y1 < half_span):
-        raise ValueError(f"span_range_m {span_range_m} must lie inside (-{half_span}, {half_span})")
-
-    def chord(y: np.ndarray) -> np.ndarray:
-        return chord_centre_m + chord_amplitude_m * np.sin(np.pi * y / max(abs(y0), abs(y1)))
-
-    y_dense = np.linspace(y0, y1, 4001)
-    p_dense, _ = workpiece.surface_point(chord(y_dense), y_dense)
-    s_dense = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_dense, axis=0), axis=1))])
-    y = np.interp(np.linspace(0.0, s_dense[-1], count), s_dense, y_dense)
-    x = chord(y)
-    points, normals = workpiece.surface_point(x, y)
-    # Direction of travel: derivative of the surface curve, made orthogonal to the tool axis.
-    eps = 1e-6
-    ahead, _ = workpiece.surface_point(chord(y + eps), y + eps)
-    behind, _ = workpiece.surface_point(chord(y - eps), y - eps)
-    travel = ahead - behind
-    z_tool = -normals
-    y_tool = travel - np.sum(travel * z_tool, axis=1, keepdims=True) * z_tool
-    y_tool /= np.linalg.norm(y_tool, axis=1, keepdims=True)
-    x_tool = np.cross(y_tool, z_tool)
-    R = np.stack([x_tool, y_tool, z_tool], axis=2)
-    return FinishingPath(points, normals, R)
 
 
 def joint_waypoints(
@@ -126,11 +98,3 @@ def joint_waypoints(
         pos_err.append(result.position_error_m)
         rot_err.append(result.rotation_error_rad)
     return JointWaypoints(np.array(qs), path, np.array(pos_err), np.array(rot_err))
-
-
-def blade_waypoints(
-    robot: RobotModel, count: int = 44, workpiece: Workpiece | None = None
-) -> JointWaypoints:
-    """The default task's joint waypoints: ``count`` points of the finishing path on the blade."""
-    workpiece = Workpiece() if workpiece is None else workpiece
-    return joint_waypoints(robot, finishing_path(workpiece, count))
