@@ -98,7 +98,7 @@ def build_model(
     timestep_s: float = 0.002,
     contact: ContactParameters | None = None,
     servo: ServoGains | None = None,
-    heightfield_shape: tuple[int, int] = (128, 128),
+    heightfield_shape: tuple[int, int] | None = None,
 ) -> mujoco.MjModel:
     """Compile the task model. The workpiece is a mocap body (its pose is in
     ``data.mocap_pos/quat``).
@@ -185,7 +185,8 @@ def build_model(
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname=SENSOR_SITE)
 
     # The blade: a heightfield sampled from the analytic surface, on a mocap body.
-    nrow, ncol = heightfield_shape
+    nrow, ncol = (heightfield_resolution(workpiece) if heightfield_shape is None
+                  else heightfield_shape)
     data, size, z_offset = workpiece.heightfield(nrow, ncol)
     spec.add_hfield(name="blade", nrow=nrow, ncol=ncol, size=size.tolist(),
                     userdata=data.ravel().astype(np.float32).tolist())
@@ -205,6 +206,29 @@ def build_model(
     spec.worldbody.add_camera(name="overview", pos=[2.0, -1.4, 1.3],
                               xyaxes=[0.6, 0.8, 0.0, -0.35, 0.26, 0.9])
     return spec.compile()
+
+
+HEIGHTFIELD_CHORD_ERROR_M = 3e-5
+"""Largest sag of a heightfield cell's plane below the curved surface it samples [m]."""
+
+
+def heightfield_resolution(workpiece: Workpiece, minimum: int = 128,
+                           maximum: int = 1024) -> tuple[int, int]:
+    """(nrow, ncol) of the heightfield: cells small enough that a plane through a cell's
+    corners sags at most ``HEIGHTFIELD_CHORD_ERROR_M`` below the surface (κ d² / 8 for a cell
+    of size d on a curvature κ, κ the largest principal curvature over the footprint), and
+    at least ``minimum`` samples per side (128²: the blade's cells are 1.9 x 4.7 mm)."""
+    x0, x1, y0, y1 = workpiece.surface.bounds_m
+    x, y = np.meshgrid(np.linspace(x0, x1, 64), np.linspace(y0, y1, 64))
+    k1, k2 = workpiece.surface.principal_curvatures(x, y)
+    inside = workpiece.surface.inside(x, y)
+    kappa = float(np.max(np.maximum(np.abs(k1), np.abs(k2))[inside], initial=0.0))
+    cell = np.sqrt(8.0 * HEIGHTFIELD_CHORD_ERROR_M / max(kappa, 1e-9))
+
+    def count(length: float) -> int:
+        return int(np.clip(np.ceil(length / cell) + 1, minimum, maximum))
+
+    return count(y1 - y0), count(x1 - x0)
 
 
 def _look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> dict:

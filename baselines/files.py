@@ -1,0 +1,142 @@
+"""Output files written atomically, and output paths checked before the work starts.
+
+Every file the command line writes goes through ``atomic_write``: the bytes go to a temporary
+file in the destination's folder, which then replaces the destination (``os.replace``), so a
+write cut short (a full disk, ``ulimit -f``, Ctrl-C) leaves the previous file intact and never
+a truncated one. ``check_output_path`` runs first, so a missing folder or a wrong suffix is
+named at second 0, not after a solve or a rendered episode.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+
+class OutputPathError(ValueError):
+    """An output path cannot be written: missing folder, a folder where a file is wanted, a
+    wrong suffix, or no permission."""
+
+
+def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (),
+                      what: str = "output") -> Path:
+    """``path`` as a ``Path`` if a file can be written there; ``OutputPathError`` otherwise.
+
+    ``suffixes``: the accepted file suffixes (e.g. ``(".npz",)``); the path must end in one of
+    them (nothing is appended or renamed silently).
+    """
+    p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise OutputPathError(f"{what} {p} must end in {' or '.join(suffixes)}")
+    if p.is_dir():
+        raise OutputPathError(f"{what} {p} is a folder, not a file")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputPathError(f"{what} {p}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise OutputPathError(f"{what} {p}: folder {parent} is not writable")
+    return p
+
+
+def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
+    """``path`` as a ``Path`` if it is or can be made a folder (its parent exists)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputPathError(f"{what} {p} exists and is not a folder")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not p.exists() and not parent.is_dir():
+        raise OutputPathError(f"{what} {p}: folder {parent} does not exist")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path`` for writing; on success it replaces ``path``,
+    on any error it is removed and ``path`` is left as it was."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
+                               dir=target.parent if str(target.parent) else ".")
+    try:
+        with os.fdopen(fd, mode) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    with atomic_write(path, "wb") as f:
+        f.write(data)
+    return Path(path)
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    return write_bytes(path, text.encode())
+
+
+def write_npy(path: str | Path, array: np.ndarray) -> Path:
+    """``np.save`` to exactly ``path`` (no ``.npy`` appended), atomically."""
+    buffer = io.BytesIO()
+    np.save(buffer, np.asarray(array), allow_pickle=False)
+    return write_bytes(path, buffer.getvalue())
+
+
+def write_npz(path: str | Path, **arrays: Any) -> Path:
+    """``np.savez_compressed`` to exactly ``path`` (no ``.npz`` appended), atomically."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return write_bytes(path, buffer.getvalue())
+
+
+def write_with(path: str | Path, writer: Callable[[Path], Any]) -> Path:
+    """Atomically write ``path`` with a function that can only write to a file name
+    (``writer(tmp_path)``, e.g. a library's ``save``): it writes a temporary file in the same
+    folder with the same suffix, which then replaces ``path``."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix,
+                               dir=target.parent if str(target.parent) else ".")
+    os.close(fd)
+    try:
+        writer(Path(tmp))
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return target
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every NaN or infinite float replaced by ``None`` (JSON ``null``) and
+    numpy scalars and arrays made plain: strict JSON parsers reject ``NaN``/``Infinity``."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def write_json(path: str | Path, payload: Any) -> Path:
+    """Strict JSON (non-finite numbers as ``null``, see ``json_safe``), atomically."""
+    return write_text(path, json.dumps(json_safe(payload), indent=2, allow_nan=False) + "\n")
