@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -35,7 +34,6 @@ def evaluate_episodes(
     seed: int = 0,
     progress: bool = False,
     record_frames_every: int = 0,
-    action_hook: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> EvaluationResult:
     """Run ``episodes`` episodes (seeds ``seed``, ``seed + 1``, ...) and compute the metrics.
 
@@ -58,8 +56,6 @@ def evaluate_episodes(
             action, state = policy.predict(obs, state=state, episode_start=start,
                                            deterministic=True)
             start = np.zeros(1, dtype=bool)
-            if action_hook is not None:
-                action = action_hook(action)
             obs, _, terminated, truncated, info = env.step(action)
             log.record(info)
             tip.append(info["pad_tip_world_m"])

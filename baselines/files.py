@@ -140,3 +140,31 @@ def json_safe(value: Any) -> Any:
 def write_json(path: str | Path, payload: Any) -> Path:
     """Strict JSON (non-finite numbers as ``null``, see ``json_safe``), atomically."""
     return write_text(path, json.dumps(json_safe(payload), indent=2, allow_nan=False) + "\n")
+
+
+def describe_file(path: str | Path) -> str:
+    """What a file is, from its first bytes, for error messages ("a text file", "a zip
+    archive (an .npz or a saved SB3 model)", ...)."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            head = f.read(512)
+    except OSError as exc:
+        return f"unreadable: {exc.strerror}"
+    if not head:
+        return "an empty file"
+    if head.startswith(b"PK\x03\x04"):
+        return "a zip archive (an .npz or a saved SB3 model)"
+    if head.startswith(b"\x93NUMPY"):
+        return "a .npy array"
+    if head[:1] == b"\x80":
+        return "pickled Python data"
+    if head.startswith(b"\x7fELF"):
+        return "a compiled library"
+    if head.startswith(b"solid") or head[:80].isascii() and b"facet normal" in head:
+        return "an ASCII STL mesh"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError:
+        return "a binary file"
+    return "a text file"

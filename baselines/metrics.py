@@ -25,6 +25,7 @@ class EpisodeLog:
     tool_axis_error_rad: list[float] = field(default_factory=list)
     onset_velocities_mps: list[float] = field(default_factory=list)
     completed: bool = False
+    finished_fraction: float = 0.0  # of the path's length, in contact and on the path (env)
 
     def record(self, info: dict) -> None:
         """Append the signals of one ``env.step`` info dict."""
@@ -38,6 +39,7 @@ class EpisodeLog:
         self.tool_axis_error_rad.append(info["tool_axis_error_rad"])
         if "contact_onset_normal_velocity_mps" in info:
             self.onset_velocities_mps.append(info["contact_onset_normal_velocity_mps"])
+        self.finished_fraction = info["finished_fraction"]
         if info.get("is_success"):
             self.completed = True
 
@@ -127,14 +129,35 @@ def episode_metrics(log: EpisodeLog, trim: float = 0.05) -> dict[str, float]:
         "removal_uniformity_cov": removal_uniformity_cov(
             arc, f_raw, contact, log.dt, log.path_length_m, trim=trim),
         "contact_fraction": float(contact.mean()) if contact.size else 0.0,
+        "finished_fraction": float(log.finished_fraction),
     }
 
 
 def average_metrics(per_episode: list[dict[str, float]]) -> dict[str, float]:
     """Mean of each metric over episodes (flat keys), plus ``episodes``; the impact velocity
-    is the worst over episodes."""
+    is the worst over episodes. A metric undefined in one episode (NaN: e.g. no contact) is
+    undefined in the mean, not averaged over the other episodes (``null_reasons`` says why)."""
     keys = per_episode[0].keys()
-    out = {k: float(np.nanmean([m[k] for m in per_episode])) for k in keys}
+    out = {k: float(np.mean([m[k] for m in per_episode])) for k in keys}
     out["impact_normal_velocity_mps"] = max(m["impact_normal_velocity_mps"] for m in per_episode)
     out["episodes"] = len(per_episode)
+    return out
+
+
+_UNDEFINED_BECAUSE = (
+    (("force_max", "path_max"), "no in-contact step in at least one episode"),
+    (("force_", "path_rmse", "speed_", "tool_axis"),
+     "no in-contact step in the middle of the path (between the first and last 5 % of its "
+     "length) in at least one episode"),
+    (("removal_",), "no material removed (no contact) in at least one episode"),
+)
+
+
+def null_reasons(metrics: dict[str, float]) -> dict[str, str]:
+    """Why each non-finite metric has no value, by key: written as JSON ``null``."""
+    out = {}
+    for key, value in metrics.items():
+        if isinstance(value, float) and not np.isfinite(value):
+            out[key] = next((why for prefixes, why in _UNDEFINED_BECAUSE
+                             if key.startswith(prefixes)), "undefined")
     return out

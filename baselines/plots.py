@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines.evaluation import EvaluationResult
+from baselines.files import write_with
 from baselines.metrics import removal_profile
 from planners.cartesian_path import ArcLengthPath
 
@@ -66,24 +67,9 @@ def save_plots(result: EvaluationResult, path: ArcLengthPath, out_dir: str | Pat
     return files
 
 
-def save_gif(frames: list[np.ndarray], file: str | Path, fps: float) -> Path:
-    """Write frames as an animated GIF (Pillow, which matplotlib already needs)."""
-    from PIL import Image
-
-    file = Path(file)
-    if file.suffix.lower() != ".gif":
-        raise ValueError(f"video files are written as GIF: use a .gif name, got {file.name}")
-    if not frames:
-        raise ValueError("no frames were recorded")
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(file, save_all=True, append_images=images[1:],
-                   duration=int(1000 / fps), loop=0)
-    return file
-
-
 def _save(fig, file: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(file, dpi=120)
+    write_with(file, lambda tmp: fig.savefig(tmp, dpi=120))
     import matplotlib.pyplot as plt
 
     plt.close(fig)

@@ -14,7 +14,7 @@ The agent does not command the robot directly: it corrects the base controller's
   base controller gets from the observation, so the controller presses until reading = f_d + Δf
   (its integrator holds the new setpoint). It acts from the next control step on (the base
   command of this step has been computed when the agent acts: it is part of the agent's
-  observation). The contact threshold of the controller (reading > 1 N) is shifted alike.
+  observation). Contact detection keeps the raw reading (reading > 1 N).
 - ``tool_twist``: a_1:4 · ``linear_scale_mps`` [m/s] and a_4:7 · ``angular_scale_rad_s``
   [rad/s], a twist ΔV = [v; ω] in the TCP (tool) frame, mapped to joint velocities through the
   tool Jacobian at the observed q: Δq̇ = J_t(q)⁻¹ ΔV (damped near singularities as the
@@ -24,51 +24,54 @@ The env action is ``clip(base_action + Δq̇ / velocity_limits, -1, 1)``. A zero
 base controller exactly.
 
 ## Agent observation
-``Box(-inf, inf, (35,), float32)``: the env observation (28, ``OBSERVATION_LAYOUT``), the base
-controller's normalized joint-velocity command for this step (6), and the force offset Δf it
-was computed with (the filter's state), divided by ``force_scale_N`` (1; 0 when off).
+``Box(-inf, inf, (35,), float32)``, ``AGENT_OBSERVATION_LAYOUT``: the env observation (28,
+``OBSERVATION_LAYOUT``), the base controller's normalized joint-velocity command for this step
+(6), and the force offset Δf it was computed with (the filter's state), divided by
+``force_scale_N`` (1; 0 when off).
 
 ## Reward
-The env's reward plus two documented shaping terms, both 0 by default (the default reward is
-the env's exactly): ``reward_force_shaping = (force_reward_scale - 1) · reward_force`` (the
-env's force term scaled: with the default weights a 1 N force error costs 0.01 per step while
-the registration error's path term, which the agent can hardly change, costs ~1, so the force
-signal drowns without it) and ``reward_residual = -residual_penalty · |a|²``. ``info`` also
+The env's reward plus two documented shaping terms: ``reward_force_shaping =
+(force_reward_scale - 1) · reward_force`` (the env's force term scaled: with the default
+weights a 1 N force error costs 0.01 per step while the registration error's path term, which
+the agent can hardly change, costs ~1, so the force signal drowns without it) and
+``reward_residual = -residual_penalty · |a|²``; ``force_reward_scale = 1`` and
+``residual_penalty = 0`` give the env's reward exactly. ``info`` also
 carries ``return_<term>``: each reward term summed over the episode so far (what
 ``Monitor(info_keywords=...)`` logs at episode end).
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from baselines.policies import naive_policy, reference_policy
 from planners.controller import ControllerGains
 from planners.controller.joint_velocity import damped_inverse_solve
 from planners.controller.tcp_state import tcp_state
 from surface_finish_env.env import (
+    ACTION_SIZE,
     OBSERVATION_SIZE,
     OBSERVATION_SLICES,
     REWARD_TERMS,
     SurfaceFinishEnv,
 )
+from surface_finish_env.scenarios import make_scenario_env
 
 BASE_POLICIES = ("reference", "naive")
 RESIDUAL_ACTION_LAYOUT = (("force_offset", 1), ("tool_linear_velocity", 3),
                           ("tool_angular_velocity", 3))
-RESIDUAL_ACTION_SIZE = 7
-AGENT_OBSERVATION_SIZE = OBSERVATION_SIZE + 6 + 1
+"""Names and sizes of the residual action's blocks, in order."""
+RESIDUAL_ACTION_SIZE = sum(size for _, size in RESIDUAL_ACTION_LAYOUT)
+AGENT_OBSERVATION_LAYOUT = (("env_observation", OBSERVATION_SIZE), ("base_action", ACTION_SIZE),
+                            ("force_offset", 1))
+"""Names and sizes of the agent observation's blocks, in order."""
+AGENT_OBSERVATION_SIZE = sum(size for _, size in AGENT_OBSERVATION_LAYOUT)
 RESIDUAL_REWARD_TERMS = (*REWARD_TERMS, "force_shaping", "residual")
-CONFIG_FILE = "residual.json"
-MODEL_FILE = "model.zip"
-NORMALIZATION_FILE = "vecnormalize.pkl"
-FORMAT_VERSION = 1
 
 _Q = OBSERVATION_SLICES["joint_position_rad"]
 _FORCE = OBSERVATION_SLICES["normal_force_N"]
@@ -78,16 +81,24 @@ _FORCE = OBSERVATION_SLICES["normal_force_N"]
 class ResidualSettings:
     """What the residual agent may change, and by how much at full action (SI units)."""
 
-    base: str = "reference"  # base controller: one of BASE_POLICIES
-    force_scale_N: float = 2.0  # |Δf| at |a_0| = 1 [N]
-    # low-pass of Δf towards a_0 · scale [s]: at 0.1 s the policy's step-to-step changes became
-    # force ripple (bench_residual, SAC: -28 % force RMSE at 0.1 s and gamma 0.98, -32 % at
-    # 0.5 s and 0.98, -44 % at 0.3 s and 0.99)
-    force_offset_time_constant_s: float = 0.3
-    linear_scale_mps: float = 0.005  # tool-frame linear velocity at |a| = 1 [m/s]
-    angular_scale_rad_s: float = 0.05  # tool-frame angular velocity at |a| = 1 [rad/s]
-    force_reward_scale: float = 1.0  # multiplies the env's force reward term (1: unshaped)
-    residual_penalty: float = 0.0  # weight of -|a|² in the reward (0: the env reward)
+    base: str = field(default="reference", metadata={
+        "doc": "base controller: reference | naive"})
+    force_scale_N: float = field(default=2.0, metadata={
+        "doc": "force setpoint offset at full residual [N]"})
+    # at 0.1 s the policy's step-to-step changes became force ripple (bench_residual, SAC:
+    # -28 % force RMSE at 0.1 s and gamma 0.98, -32 % at 0.5 s and 0.98, -44 % at 0.3 s, 0.99)
+    force_offset_time_constant_s: float = field(default=0.3, metadata={
+        "doc": "low-pass of the force offset towards the agent's target [s]"})
+    linear_scale_mps: float = field(default=0.0, metadata={
+        "doc": "tool-frame linear velocity at full residual [m/s] (0: off; e.g. 0.005)"})
+    angular_scale_rad_s: float = field(default=0.0, metadata={
+        "doc": "tool-frame angular velocity at full residual [rad/s] (0: off; e.g. 0.05)"})
+    # with the env's default weights a 1 N force error costs 0.01 per step while the
+    # registration error's path term, which the agent can hardly change, costs ~1
+    force_reward_scale: float = field(default=25.0, metadata={
+        "doc": "reward shaping: the env's force term times this (1: the env reward)"})
+    residual_penalty: float = field(default=0.0, metadata={
+        "doc": "weight of -|a|^2 in the reward (0: none)"})
 
     def __post_init__(self) -> None:
         if self.base not in BASE_POLICIES:
@@ -106,8 +117,6 @@ class ResidualSettings:
 
 def make_base_policy(env: SurfaceFinishEnv, base: str):
     """The base controller ``base`` (one of ``BASE_POLICIES``) on ``env``."""
-    from baselines.policies import naive_policy, reference_policy
-
     if base not in BASE_POLICIES:
         raise ValueError(f"unknown base policy {base!r}; valid: {list(BASE_POLICIES)}")
     return reference_policy(env) if base == "reference" else naive_policy(env)
@@ -226,8 +235,6 @@ class ResidualEnv(gym.Wrapper):
 def make_residual_env(scenario: str, settings: ResidualSettings = ResidualSettings(),  # noqa: B008
                       **env_options: Any) -> ResidualEnv:
     """``ResidualEnv`` on the env of ``scenario`` with ``env_options`` (picklable factory)."""
-    from surface_finish_env.scenarios import make_scenario_env
-
     return ResidualEnv(make_scenario_env(scenario, **env_options), settings)
 
 
@@ -267,105 +274,3 @@ class ResidualPolicy:
         self.last_residual = self.agent_action(agent_obs, deterministic)
         action = self.composer.compose(self.last_residual)
         return (action[None] if obs.ndim == 2 else action), state
-
-
-# ---------------------------------------------------------------------- saving and loading
-@dataclass(frozen=True)
-class ResidualConfig:
-    """What ``residual.json`` in a saved agent's directory holds."""
-
-    algo: str  # sac | td3 | ppo
-    scenario: str  # the scenario it was trained on
-    settings: ResidualSettings
-    env_options: dict[str, Any]  # env keyword arguments on top of the scenario's (e.g. robot)
-    normalized: bool  # whether vecnormalize.pkl holds observation statistics
-    format_version: int = FORMAT_VERSION
-
-    def to_json(self) -> str:
-        return json.dumps({**asdict(self), "settings": asdict(self.settings)}, indent=2) + "\n"
-
-    @classmethod
-    def from_json(cls, text: str) -> ResidualConfig:
-        raw = json.loads(text)
-        version = raw.get("format_version")
-        if version != FORMAT_VERSION:
-            raise ValueError(f"unsupported residual.json format_version {version!r}; "
-                             f"this code reads {FORMAT_VERSION}")
-        return cls(algo=raw["algo"], scenario=raw["scenario"],
-                   settings=ResidualSettings(**raw["settings"]),
-                   env_options=dict(raw["env_options"]), normalized=bool(raw["normalized"]))
-
-
-def save_residual(out_dir: str | Path, model: Any, config: ResidualConfig,
-                  normalizer: Any = None) -> Path:
-    """Write ``model.zip``, ``residual.json`` and (if normalized) ``vecnormalize.pkl``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    if config.normalized != (normalizer is not None):
-        raise ValueError("config.normalized must say whether a normalizer is saved")
-    model.save(out / MODEL_FILE)
-    if normalizer is not None:
-        normalizer.save(str(out / NORMALIZATION_FILE))
-    (out / CONFIG_FILE).write_text(config.to_json())
-    return out
-
-
-def load_residual_policy(
-    directory: str | Path, scenario: str | None = None, render_mode: str | None = None,
-    model_file: str = MODEL_FILE,
-) -> tuple[SurfaceFinishEnv, ResidualPolicy, None]:
-    """(env, policy, None) for a saved residual agent on ``scenario`` (default: the one it was
-    trained on). ``env`` is the plain ``SurfaceFinishEnv``; ``policy.predict`` gives the full
-    env action. Raises ``PolicyLoadError`` on a missing or invalid directory."""
-    from baselines.policy_loading import PolicyLoadError
-    from baselines.training import ALGORITHMS, algorithm_class
-    from surface_finish_env.scenarios import make_scenario_env
-
-    root = Path(directory)
-    config_path, model_path = root / CONFIG_FILE, root / model_file
-    for path in (config_path, model_path):
-        if not path.is_file():
-            raise PolicyLoadError(f"residual agent {root}: missing {path.name}")
-    try:
-        config = ResidualConfig.from_json(config_path.read_text())
-    except (ValueError, KeyError, TypeError) as exc:
-        raise PolicyLoadError(f"residual agent {root}: invalid {CONFIG_FILE}: {exc}") from exc
-    if config.algo not in ALGORITHMS:
-        raise PolicyLoadError(f"residual agent {root}: unknown algo {config.algo!r}; "
-                              f"valid: {list(ALGORITHMS)}")
-    env = make_scenario_env(scenario or config.scenario, render_mode=render_mode,
-                            **config.env_options)
-    model = algorithm_class(config.algo).load(model_path, device="cpu")
-    normalizer = None
-    if config.normalized:
-        normalizer = load_normalizer(root / NORMALIZATION_FILE)
-    return env, ResidualPolicy(env, model, config.settings, normalizer), None
-
-
-def load_normalizer(path: Path):
-    """The saved ``VecNormalize`` (frozen: ``training=False``), on a dummy env of the config."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    from baselines.policy_loading import PolicyLoadError
-
-    if not path.is_file():
-        raise PolicyLoadError(f"residual agent {path.parent}: missing {path.name}")
-    venv = DummyVecEnv([lambda: _SpacesOnly()])
-    normalizer = VecNormalize.load(str(path), venv)
-    normalizer.training = False
-    return normalizer
-
-
-class _SpacesOnly(gym.Env):
-    """A stand-in with the agent's spaces, for loading ``VecNormalize`` without an env."""
-
-    observation_space = spaces.Box(-np.inf, np.inf, shape=(AGENT_OBSERVATION_SIZE,),
-                                   dtype=np.float32)
-    action_space = spaces.Box(-1.0, 1.0, shape=(RESIDUAL_ACTION_SIZE,), dtype=np.float32)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        return np.zeros(AGENT_OBSERVATION_SIZE, dtype=np.float32), {}
-
-    def step(self, action):
-        return np.zeros(AGENT_OBSERVATION_SIZE, dtype=np.float32), 0.0, True, False, {}

@@ -4,7 +4,7 @@
 
 - ``model.zip``, ``vecnormalize.pkl`` (observation statistics, if normalized) and
   ``residual.json`` (algo, scenario, env options, residual settings): what
-  ``baselines.residual.load_residual_policy`` reloads;
+  ``baselines.agent_files.load_residual_policy`` reloads;
 - ``monitor.csv``: one row per training episode with its return, length and the episode sums
   of the reward terms (``return_<term>``) and ``is_success``;
 - ``eval_log.csv`` / ``eval_log.json``: periodic deterministic evaluations on held-out seeds
@@ -27,36 +27,31 @@ from __future__ import annotations
 import csv
 import functools
 import importlib.util
-import json
+import io
+import shutil
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from baselines.agent_files import ResidualConfig, save_residual
+from baselines.algorithms import ALGORITHMS, algorithm_class
+from baselines.evaluation import evaluate_episodes
+from baselines.files import OutputPathError, check_output_dir, write_json, write_text, write_with
 from baselines.residual import (
+    RESIDUAL_ACTION_SIZE,
     RESIDUAL_REWARD_TERMS,
-    ResidualConfig,
     ResidualPolicy,
     ResidualSettings,
     make_base_policy,
     make_residual_env,
-    save_residual,
 )
+from surface_finish_env.scenarios import make_scenario_env, scenario_options
 
-ALGORITHMS = ("sac", "td3", "ppo")
 EVAL_METRICS = ("force_rmse_N", "force_mean_N", "path_rmse_m", "completion_rate")
 MONITOR_KEYWORDS = (*(f"return_{t}" for t in RESIDUAL_REWARD_TERMS), "is_success")
-
-
-def algorithm_class(algo: str):
-    """The SB3 class of ``algo`` (one of ``ALGORITHMS``)."""
-    if algo not in ALGORITHMS:
-        raise ValueError(f"unknown algo {algo!r}; valid algos: {list(ALGORITHMS)}")
-    import stable_baselines3
-
-    return getattr(stable_baselines3, algo.upper())
 
 
 @dataclass(frozen=True)
@@ -64,27 +59,32 @@ class TrainingSettings:
     """How to train. Off-policy options (buffer, train_freq, ...) apply to SAC and TD3,
     ``n_steps`` / ``n_epochs`` to PPO. Steps count env steps over all envs."""
 
-    algo: str = "sac"
-    scenario: str = "randomized"
-    timesteps: int = 200_000
-    n_envs: int = 1  # > 1: SubprocVecEnv
-    seed: int = 0  # model and training envs (env i gets seed + i)
-    robot: str = "ur10"
+    algo: str = field(default="sac", metadata={"doc": "algorithm: sac | td3 | ppo"})
+    scenario: str = field(default="randomized", metadata={"doc": "training scenario"})
+    timesteps: int = field(default=200_000, metadata={"doc": "env steps, over all envs"})
+    n_envs: int = field(default=1, metadata={"doc": "parallel envs (> 1: subprocesses)"})
+    seed: int = field(default=0, metadata={"doc": "model and training envs (env i: seed + i)"})
+    robot: str = field(default="ur10", metadata={"doc": "robot"})
     net_arch: tuple[int, ...] = (128, 128)
     learning_rate: float = 3e-4
-    gamma: float = 0.99  # horizon ~ 100 steps = 0.8 s at 125 Hz: a few force-offset time constants
+    # horizon ~ 100 steps = 0.8 s at 125 Hz: a few force-offset time constants
+    gamma: float = field(default=0.99, metadata={"doc": "discount factor"})
     batch_size: int = 256
     buffer_size: int = 200_000
-    learning_starts: int = 5_000
+    learning_starts: int = field(default=5_000, metadata={
+        "doc": "off-policy: random steps before learning"})
     train_freq: int = 8  # env steps (per env) between updates
     gradient_steps: int = 4  # updates per train_freq: 0.5 per env step, sized for 2 CPU cores
     n_steps: int = 1024  # PPO rollout length per env
     n_epochs: int = 10  # PPO epochs per rollout
     normalize_observations: bool = True  # VecNormalize on observations (not rewards)
-    eval_every_steps: int = 10_000
-    eval_episodes: int = 3
+    eval_every_steps: int = field(default=10_000, metadata={
+        "doc": "env steps between periodic evaluations"})
+    eval_episodes: int = field(default=10, metadata={
+        "doc": "episodes per periodic evaluation (best/ is chosen on them)"})
     eval_seed: int = 1_000_000  # held-out: disjoint from the training envs' seeds
-    checkpoint_every_steps: int = 50_000
+    checkpoint_every_steps: int = field(default=50_000, metadata={
+        "doc": "env steps between checkpoints"})
     tensorboard: bool = False
     progress_bar: bool = False
     torch_threads: int = 1  # small MLPs: one thread is as fast and leaves the other core
@@ -93,8 +93,6 @@ class TrainingSettings:
     def __post_init__(self) -> None:
         if self.algo not in ALGORITHMS:
             raise ValueError(f"unknown algo {self.algo!r}; valid algos: {list(ALGORITHMS)}")
-        from surface_finish_env.scenarios import scenario_options
-
         scenario_options(self.scenario)  # raises with the valid names
         for name in ("timesteps", "n_envs", "batch_size", "buffer_size", "train_freq",
                      "gradient_steps", "n_steps", "n_epochs", "eval_every_steps",
@@ -123,6 +121,27 @@ class TrainingResult:
     normalizer: Any  # its VecNormalize (observation statistics), or None
 
 
+RUN_FILES = ("model.zip", "vecnormalize.pkl", "residual.json", "eval_log.csv", "eval_log.json",
+             "monitor.csv", "learning_curve.png", "checkpoints", "best", "tensorboard")
+"""What ``train`` writes into its output folder."""
+
+
+def prepare_output_dir(out_dir: str | Path, overwrite: bool = False) -> Path:
+    """The output folder, made if needed. A folder holding a run (any of ``RUN_FILES``) is
+    refused unless ``overwrite``, which removes that run's files first: a new run never mixes
+    with an old run's checkpoints. ``OutputPathError`` otherwise."""
+    out = check_output_dir(out_dir, what="--out")
+    present = [name for name in RUN_FILES if (out / name).exists()]
+    if present and not overwrite:
+        raise OutputPathError(f"--out {out} already holds a training run ({', '.join(present)});"
+                              " pass --overwrite to replace it, or choose another folder")
+    for name in present:
+        path = out / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
 def check_tensorboard() -> None:
     """``ValueError`` unless the ``tensorboard`` package is importable."""
     if importlib.util.find_spec("tensorboard") is None:
@@ -144,8 +163,6 @@ def algorithm_kwargs(settings: TrainingSettings) -> dict[str, Any]:
                   "gradient_steps": s.gradient_steps}
     if s.algo == "td3":
         from stable_baselines3.common.noise import NormalActionNoise
-
-        from baselines.residual import RESIDUAL_ACTION_SIZE
 
         noise = NormalActionNoise(np.zeros(RESIDUAL_ACTION_SIZE),
                                   0.1 * np.ones(RESIDUAL_ACTION_SIZE))
@@ -200,8 +217,6 @@ class _ReturnRecorder:
 def evaluate_with_return(env: Any, policy: Any, episodes: int, seed: int) -> dict[str, float]:
     """``baselines.evaluation.evaluate_episodes`` metrics of ``policy`` on ``env`` (seeds
     ``seed``...) plus ``return_mean`` / ``return_std`` (env reward summed per episode)."""
-    from baselines.evaluation import evaluate_episodes
-
     recorder = _ReturnRecorder(env)
     result = evaluate_episodes(recorder, policy, episodes, seed)
     metrics = {k: float(result.metrics[k]) for k in EVAL_METRICS}
@@ -275,19 +290,18 @@ class _EvalLog:
     def write(self) -> None:
         if not self.rows:
             return
-        with open(self.out_dir / "eval_log.csv", "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(self.rows[0]))
-            writer.writeheader()
-            writer.writerows(self.rows)
-        payload = {**self.meta, "base": self.base_metrics, "evaluations": self.rows}
-        (self.out_dir / "eval_log.json").write_text(json.dumps(payload, indent=2) + "\n")
+        table = io.StringIO()
+        writer = csv.DictWriter(table, fieldnames=list(self.rows[0]))
+        writer.writeheader()
+        writer.writerows(self.rows)
+        write_text(self.out_dir / "eval_log.csv", table.getvalue())
+        write_json(self.out_dir / "eval_log.json",
+                   {**self.meta, "base": self.base_metrics, "evaluations": self.rows})
 
 
 def base_levels(settings: TrainingSettings, residual: ResidualSettings, episodes: int,
                 seed: int) -> dict[str, dict[str, float]]:
     """The base controller alone (and the reference, if the base is another) on the seeds."""
-    from surface_finish_env.scenarios import make_scenario_env
-
     env = make_scenario_env(settings.scenario, robot=settings.robot)
     names = dict.fromkeys([residual.base, "reference"])
     return {name: evaluate_with_return(env, make_base_policy(env, name), episodes, seed)
@@ -295,13 +309,12 @@ def base_levels(settings: TrainingSettings, residual: ResidualSettings, episodes
 
 
 def train(settings: TrainingSettings, residual: ResidualSettings = ResidualSettings(),  # noqa: B008
-          out_dir: str | Path = "residual_agent") -> TrainingResult:
+          out_dir: str | Path = "residual_agent", overwrite: bool = False) -> TrainingResult:
     """Train a residual agent and save everything ``load_residual_policy`` needs (module
-    docstring) into ``out_dir``."""
+    docstring) into ``out_dir`` (``prepare_output_dir``: an earlier run there is refused
+    unless ``overwrite``)."""
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-
-    from surface_finish_env.scenarios import make_scenario_env
 
     if settings.tensorboard:
         check_tensorboard()
@@ -309,8 +322,7 @@ def train(settings: TrainingSettings, residual: ResidualSettings = ResidualSetti
         for package in ("tqdm", "rich"):
             if importlib.util.find_spec(package) is None:
                 raise ValueError(f"progress_bar needs the {package} package, not installed")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(out_dir, overwrite)
     torch.set_num_threads(settings.torch_threads)
 
     base = base_levels(settings, residual, settings.eval_episodes, settings.eval_seed)
@@ -370,6 +382,6 @@ def plot_learning_curve(rows: list[dict[str, float]], base: dict[str, dict[str, 
         ax.legend()
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    write_with(path, lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
     return path

@@ -60,7 +60,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def run_base(args: argparse.Namespace, base: str) -> dict:
     """Train on ``base``, reload and score it; returns the figures."""
-    from baselines.residual import ResidualSettings, load_residual_policy, make_base_policy
+    from baselines.agent_files import load_residual_policy
+    from baselines.residual import ResidualSettings, make_base_policy
     from baselines.training import TrainingSettings, evaluate_with_return, train
     from surface_finish_env.scenarios import make_scenario_env
 
@@ -79,7 +80,7 @@ def run_base(args: argparse.Namespace, base: str) -> dict:
     total_train_s = time.perf_counter() - t0
 
     agent_dir = out / "best" if args.select == "best" and (out / "best").is_dir() else out
-    env, policy, _ = load_residual_policy(agent_dir, args.scenario)
+    env, policy = load_residual_policy(agent_dir, args.scenario)
     scores = {"residual": evaluate_with_return(env, policy, args.eval_episodes, args.eval_seed)}
     plain = make_scenario_env(args.scenario, robot=settings.robot)
     for name in dict.fromkeys(["reference", base]):

@@ -70,14 +70,14 @@ class ToolSpec:
     softness. The TCP is the undeflected pad tip.
     """
 
-    spindle_length_m: float = 0.15
-    spindle_radius_m: float = 0.035
-    tool_mass_kg: float = 1.0  # sensor + spindle + motor, rigid on the flange
-    pad_radius_m: float = 0.015
-    pad_mass_kg: float = 0.05
-    pad_stiffness_N_per_m: float = 4000.0
-    pad_damping_ratio: float = 0.7
-    pad_travel_m: float = 0.012  # slide range of the pad (compression) [m]
+    spindle_length_m: float = field(default=0.15, metadata={"doc": "flange to pad centre along the tool axis [m]"})
+    spindle_radius_m: float = field(default=0.035, metadata={"doc": "spindle radius [m]"})
+    tool_mass_kg: float = field(default=1.0, metadata={"doc": "sensor + spindle + motor, rigid on the flange [kg]"})
+    pad_radius_m: float = field(default=0.015, metadata={"doc": "radius of the spherical pad [m]"})
+    pad_mass_kg: float = field(default=0.05, metadata={"doc": "mass of the pad on its slide [kg]"})
+    pad_stiffness_N_per_m: float = field(default=4000.0, metadata={"doc": "stiffness of the pad's compliant slide [N/m]"})
+    pad_damping_ratio: float = field(default=0.7, metadata={"doc": "damping ratio of the pad on its slide [-]"})
+    pad_travel_m: float = field(default=0.012, metadata={"doc": "slide range of the pad (compression) [m]"})
 
     def __post_init__(self) -> None:
         for name in ("spindle_length_m", "spindle_radius_m", "tool_mass_kg", "pad_radius_m",

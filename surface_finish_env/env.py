@@ -1,8 +1,10 @@
-"""``SurfaceFinish-v0``: a UR arm polishing a blade along a path at constant speed and force."""
+"""``SurfaceFinish-v0``: a UR arm polishing a part along a path at constant speed and force."""
 
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -10,18 +12,27 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from planners.inverse_kinematics import solve_tcp_ik
-from planners.parts import Workpiece
-from planners.robot import ROBOT_URDFS, RobotModel, ToolSpec, load_robot
+from planners.parts import BUILTIN_PARTS, Workpiece, default_placement
+from planners.robot import RobotModel, load_robot
 from planners.vector3 import cross3
 from surface_finish_env import mjcf
+from surface_finish_env.config import (
+    TASKS,
+    EnvConfig,
+    SetupConfig,
+    bias_range,
+    defaults_table,
+    per_axis,
+)
 from surface_finish_env.force_sensing import (
     GRAVITY_MPS2,
     SecondOrderLowPass,
     compensated_normal_force,
 )
-from surface_finish_env.planned_task import planned_task
+from surface_finish_env.planned_task import PlannedTaskData, plan_weave_task, planned_task
 from surface_finish_env.task import FinishingTask, spline_task
 from surface_finish_env.tool_friction import tool_friction
 
@@ -38,7 +49,7 @@ OBSERVATION_LAYOUT = (
 )
 """Names and sizes of the observation's blocks, in order."""
 
-OBSERVATION_SLICES = {}
+OBSERVATION_SLICES: dict[str, slice] = {}
 _start = 0
 for _name, _size in OBSERVATION_LAYOUT:
     OBSERVATION_SLICES[_name] = slice(_start, _start + _size)
@@ -46,23 +57,38 @@ for _name, _size in OBSERVATION_LAYOUT:
 OBSERVATION_SIZE = _start
 del _start, _name, _size
 
-TASKS = ("planned", "planned-trajectory", "spline")
-"""Named tasks: the shipped plan's waypoint curve at the optimizer's v_d (default), the paper's
-path from the optimal trajectory's samples at v_d, the waypoint curve at ``path_speed_mps``."""
+ACTION_SIZE = 6
+"""Joint velocity commands, one per arm joint."""
 
 REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness")
 TERMINATION_REASONS = (
-    "path_completed", "excessive_force", "lost_contact", "joint_limit", "unstable_simulation",
+    "path_completed", "path_end_uncovered", "left_path", "excessive_force", "lost_contact",
+    "joint_limit", "unstable_simulation",
 )
+"""``info["termination_reason"]`` of a terminated episode; a truncated one says
+``"time_limit"``; ``None`` while it runs."""
+
+RESET_OPTIONS = {
+    "registration_translation_m": "this episode's part shift (3,) [m] instead of a random draw",
+    "registration_rotation_rad": "this episode's part rotation, x-y-z angles (3,) [rad]",
+    "pad_stiffness_N_per_m": "this episode's pad stiffness [N/m]",
+    "force_bias_N": "this episode's sensor bias [N]",
+    "start_offset_m": "this episode's lift of the start pose off the surface [m]",
+}
+"""Keys ``reset(options=...)`` accepts: exact values for one episode instead of the draws."""
+
+RENDER_CAMERAS = ("overview", mjcf.TOOL_CAMERA)
+"""Cameras of the model: the arm and the part (default), or the pad close up."""
 
 
 class SurfaceFinishEnv(gym.Env):
-    """A UR10 (or UR5) with a spinning compliant pad follows a path over a curved blade.
+    """A UR10 (or UR5) with a spinning compliant pad follows a path over a curved part.
 
     The tool must move along the task's path ``P̄(s̄)`` at the path's constant speed ``v_d``
     while pressing with ``force_target_N`` along the tool axis, which should stay on the
-    surface normal. The robot takes joint-velocity commands, tracked by velocity servos with
-    the URDF effort limits (a UR joint controller), at ``control_rate_hz``.
+    surface normal. The robot takes joint-velocity commands at ``control_rate_hz``, integrated
+    into position targets that PD servos with the URDF effort limits track (a UR joint
+    controller's ``speedj``; ``surface_finish_env.mjcf``).
 
     ## Action space
     ``Box(-1, 1, (6,), float32)``: joint velocity commands normalized by the URDF velocity
@@ -75,163 +101,115 @@ class SurfaceFinishEnv(gym.Env):
     the path, in the path frame (x along the tangent, z along the desired tool axis, i.e. into
     the surface, y = z × x) [m]; the tool-axis error ``z_tool × z_desired`` in the path frame;
     the measured normal force (gravity-compensated F/T sensor along the tool axis, with the
-    configured lag, noise and bias, 2nd-order low-pass at ``force_filter_hz``) [N] and its error to
-    the target [N]; the pad tip's speed along the path [m/s]; progress ``s̄_c / s̄_end``; the
+    configured lag, noise and bias, 2nd-order low-pass at ``force_filter_hz``) [N] and its error
+    to the target [N]; the pad tip's speed along the path [m/s]; progress ``s̄_c / s̄_end``; the
     previous action. ``OBSERVATION_SLICES`` maps block names to slices.
 
     ## Rewards
     ``reward = sum of info["reward_<term>"]`` for the terms of ``REWARD_TERMS``, each
     ``-weight * min(x^2, 10)`` with x a normalized error: force (the part's normal force,
     through the sensor's 70 Hz filter but without its noise and bias, - target) / target;
-    path: position error / ``path_error_scale_m``; speed: (path speed - v_d)
-    / v_d; alignment: tool-axis angle to the true surface normal / ``alignment_scale_rad``;
+    path: position error / ``path_error_scale_m``; speed: (path speed - v_d) / v_d;
+    alignment: tool-axis angle to the true surface normal / ``alignment_scale_rad``;
     smoothness: |action - previous action|.
 
     ## Starting state
     At rest at ``task.q_start`` (the TCP on the path start, pad just touching the nominal
     surface), lifted by ``start_offset_m`` along the surface normal. With registration error
-    the real blade is displaced by a translation and rotation drawn uniformly from
+    the real part is displaced by a translation and rotation drawn uniformly from
     ``[-registration_translation_m, +]`` and ``[-registration_rotation_rad, +]`` per axis at
-    reset; if the pad would then start inside the blade it is lifted clear.
+    reset; if the pad would then start inside the part it is lifted clear. ``reset(options=)``
+    takes exact values for one episode instead of the draws: the keys of ``RESET_OPTIONS``.
 
     ## Episode end
-    Terminated with ``info["termination_reason"]``: ``path_completed`` (success,
-    ``info["is_success"]``), ``excessive_force`` (contact force above ``max_force_N``),
-    ``lost_contact`` (no contact for ``max_off_contact_s``), ``joint_limit``,
-    ``unstable_simulation`` (NaN state or a MuJoCo warning). Truncated after
-    ``time_limit_s`` (default: 1.5 × the path duration + 10 s).
-    ``info["contact_onset_normal_velocity_mps"]`` is reported at each landing: the first
-    contact after ``landing_debounce_s`` off the part.
+    Terminated with ``info["termination_reason"]`` (``TERMINATION_REASONS``):
+    ``path_completed`` (success, ``info["is_success"]``): the reference reached the path's
+    end and at least ``completion_contact_fraction`` of the path's length was *finished*,
+    i.e. passed in contact with the pad tip within ``completion_path_error_m`` of the path
+    (``info["finished_fraction"]``); ``path_end_uncovered``: the end was reached without
+    that; ``left_path``: the pad tip more than ``max_path_error_m`` from the path;
+    ``excessive_force`` (contact force above ``max_force_N``); ``lost_contact`` (no contact for
+    ``max_off_contact_s``); ``joint_limit``; ``unstable_simulation`` (NaN state or a MuJoCo
+    warning). Truncated after ``time_limit_s`` (default: 1.5 × the path duration + 10 s),
+    reason ``time_limit``. ``info["contact_onset_normal_velocity_mps"]`` is reported at each
+    landing: the first contact after ``landing_debounce_s`` off the part.
 
     ## Arguments
-    - the task: ``robot`` (``"ur10"``, ``"ur5"``), ``task`` (a ``FinishingTask`` or one of
-      ``TASKS``), ``path_speed_mps`` (the ``"spline"`` task), ``force_target_N`` [N];
-    - timing: ``control_rate_hz`` (125, a UR CB3), ``physics_timestep_s`` (1 ms);
-    - episode end: ``max_force_N``, ``max_off_contact_s``, ``time_limit_s``;
-    - the world's deviations from the plan, drawn from ``self.np_random`` at reset:
-      ``start_offset_m``, ``registration_translation_m`` / ``_rotation_rad`` (per axis),
-      ``pad_stiffness_range_N_per_m``; the sensor: ``force_noise_std_N``, ``force_bias_N``,
-      ``force_sensor_lag_s``, ``force_filter_hz``; a mid-path ``lift_off_*`` disturbance;
-    - the physics: ``contact`` (``ContactParameters``: friction, spindle speed, contact
-      softness), ``tool`` (``ToolSpec``: geometry, masses, pad stiffness);
-    - rewards: ``*_weight`` and the error scales; ``render_mode``, ``width``, ``height``.
+    ``config`` (an ``EnvConfig``: groups setup, sensing, randomization, reward, termination,
+    contact, tool) and/or flat keyword overrides of any of its fields
+    (``gymnasium.make("SurfaceFinish-v0", workpiece="dome", force_noise_std_N=0.2)``) or whole
+    groups (``sensing=SensingConfig(...)``); ``render_mode`` (``"rgb_array"`` or ``"human"``),
+    ``width``, ``height`` [px] and ``camera_name`` (``RENDER_CAMERAS``). Defaults:
+
+    {defaults}
 
     ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data, ``.dt`` the control
-    period, ``.robot`` the Pinocchio model, ``.task`` the task, ``.workpiece`` where the part
-    really is this episode.
+    period, ``.robot`` the Pinocchio model, ``.task`` the task, ``.config`` the settings,
+    ``.workpiece`` where the part really is this episode.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 125}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 125}
 
     def __init__(
         self,
-        robot: str = "ur10",
-        task: FinishingTask | str = "planned",  # or one of TASKS
-        path_speed_mps: float = 0.1,  # [m/s] speed of the "spline" task
-        control_rate_hz: float = 125.0,  # UR CB3 controller rate
-        physics_timestep_s: float = 0.001,  # [s]; control period must be a multiple
-        force_target_N: float = 10.0,
-        max_force_N: float = 50.0,
-        max_off_contact_s: float = 5.0,
-        landing_debounce_s: float = 0.02,  # a touch-down counts after this long off the part
-        time_limit_s: float | None = None,
-        start_offset_m: float = 0.0,  # lift of the start pose along the surface normal [m]
-        registration_translation_m: float | tuple[float, float, float] = 0.0,
-        registration_rotation_rad: float | tuple[float, float, float] = 0.0,
-        force_noise_std_N: float = 0.0,  # white noise on the sensor, per physics step
-        force_bias_N: float | tuple[float, float] = 0.0,  # bias drawn in [-b, b] or [lo, hi]
-        force_sensor_lag_s: float = 0.0,  # first-order lag of the sensor signal [s]
-        pad_stiffness_range_N_per_m: tuple[float, float] | None = None,  # drawn per episode
-        force_filter_hz: float = 70.0,
-        lift_off_at_progress: float | None = None,  # disturbance: lift the tool off here
-        lift_off_height_m: float = 0.01,  # how far the disturbance lifts the tool [m]
-        lift_off_duration_s: float = 0.2,  # over this time [s]
-        contact: mjcf.ContactParameters | None = None,
-        tool: ToolSpec | None = None,
-        force_weight: float = 1.0,
-        path_weight: float = 1.0,
-        speed_weight: float = 0.5,
-        alignment_weight: float = 0.5,
-        smoothness_weight: float = 0.1,
-        path_error_scale_m: float = 0.002,
-        alignment_scale_rad: float = 0.05,
+        config: EnvConfig | None = None,
+        *,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        camera_name: str = "overview",
+        **overrides: Any,
     ) -> None:
-        if robot not in ROBOT_URDFS:
-            raise ValueError(f"unknown robot {robot!r}; valid robots: {sorted(ROBOT_URDFS)}")
+        config = (EnvConfig() if config is None else config).with_overrides(**overrides)
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(
-                f"render_mode {render_mode!r} is not supported; valid: "
-                f"{[None, *self.metadata['render_modes']]}"
-            )
-        frame_skip = control_rate_hz and round(1.0 / (control_rate_hz * physics_timestep_s))
-        if not (control_rate_hz > 0 and physics_timestep_s > 0 and frame_skip >= 1 and abs(
-                frame_skip * physics_timestep_s * control_rate_hz - 1.0) < 1e-9):
-            raise ValueError(
-                f"control period 1/{control_rate_hz} Hz must be a whole multiple of the physics "
-                f"timestep {physics_timestep_s} s"
-            )
-        if lift_off_at_progress is not None and not 0.0 < lift_off_at_progress < 1.0:
-            raise ValueError(f"lift_off_at_progress must lie in (0, 1), got {lift_off_at_progress}")
-        _check_positive(lift_off_height_m=lift_off_height_m,
-                        lift_off_duration_s=lift_off_duration_s)
-        _check_positive(force_target_N=force_target_N, max_force_N=max_force_N,
-                        max_off_contact_s=max_off_contact_s, path_speed_mps=path_speed_mps,
-                        path_error_scale_m=path_error_scale_m,
-                        alignment_scale_rad=alignment_scale_rad)
-        _check_nonnegative(start_offset_m=start_offset_m, force_noise_std_N=force_noise_std_N,
-                           force_sensor_lag_s=force_sensor_lag_s, force_weight=force_weight,
-                           path_weight=path_weight, speed_weight=speed_weight,
-                           alignment_weight=alignment_weight,
-                           smoothness_weight=smoothness_weight)
-        self.registration_translation_m = _per_axis(
-            "registration_translation_m", registration_translation_m)
-        self.registration_rotation_rad = _per_axis(
-            "registration_rotation_rad", registration_rotation_rad)
-
-        self.robot: RobotModel = load_robot(robot, tool)
-        self.task = _make_task(task, self.robot, path_speed_mps)
+            raise ValueError(f"render_mode {render_mode!r} is not supported; valid: "
+                             f"{[None, *self.metadata['render_modes']]}")
+        if camera_name not in RENDER_CAMERAS:
+            raise ValueError(f"unknown camera {camera_name!r}; valid: {list(RENDER_CAMERAS)}")
+        if not (int(width) == width > 0 and int(height) == height > 0):
+            raise ValueError(f"width and height must be positive integers, got {width} x {height}")
+        if render_mode == "human" and not (os.environ.get("DISPLAY")
+                                           or os.environ.get("WAYLAND_DISPLAY")):
+            raise ValueError("render_mode 'human' needs a display (DISPLAY is not set); use "
+                             "'rgb_array' with MUJOCO_GL=egl for headless rendering")
+        self.config = config
+        t, sensing, rnd, term = config.setup, config.sensing, config.randomization, \
+            config.termination
+        self.registration_translation_m = per_axis("registration_translation_m",
+                                                   rnd.registration_translation_m)
+        self.registration_rotation_rad = per_axis("registration_rotation_rad",
+                                                  rnd.registration_rotation_rad)
+        self.robot: RobotModel = load_robot(t.robot, config.tool)
+        self.task = make_task(t, self.robot)
         self.robot.check_configuration(self.task.q_start, "task.q_start")
-        self.frame_skip = int(frame_skip)
-        self.model = mjcf.build_model(self.robot, self.task.workpiece, physics_timestep_s, contact,
-                                      mjcf.servo_gains(self.robot, self.task.q_start))
+        self.frame_skip = t.frame_skip
+        self.contact = config.contact
+        self.model = mjcf.build_model(self.robot, self.task.workpiece, t.physics_timestep_s,
+                                      config.contact, mjcf.servo_gains(self.robot,
+                                                                       self.task.q_start))
         self.data = mujoco.MjData(self.model)
-        self.contact = contact or mjcf.ContactParameters()
-        self.force_target_N = float(force_target_N)
-        self.max_force_N = float(max_force_N)
-        self.max_off_contact_s = float(max_off_contact_s)
-        self.landing_debounce_s = float(landing_debounce_s)
-        self.time_limit_s = (1.5 * self.task.path.duration_s + 10.0 if time_limit_s is None
-                             else float(time_limit_s))
-        self.start_offset_m = float(start_offset_m)
-        self.force_noise_std_N = float(force_noise_std_N)
-        bias = np.asarray(force_bias_N, dtype=float).reshape(-1)
-        if bias.size == 1:
-            bias = np.array([-abs(bias[0]), abs(bias[0])])
-        if bias.size != 2 or not np.all(np.isfinite(bias)) or bias[0] > bias[1]:
-            raise ValueError(f"force_bias_N must be b >= 0 or (low, high), got {force_bias_N}")
-        self.force_bias_range_N = bias
-        self.force_sensor_lag_s = float(force_sensor_lag_s)
-        self._lag_alpha = (1.0 if force_sensor_lag_s == 0.0 else
-                           1.0 - math.exp(-physics_timestep_s / force_sensor_lag_s))
-        if pad_stiffness_range_N_per_m is not None:
-            lo, hi = (float(v) for v in pad_stiffness_range_N_per_m)
-            if not (0.0 < lo <= hi and math.isfinite(hi)):
-                raise ValueError("pad_stiffness_range_N_per_m must be (low, high) with "
-                                 f"0 < low <= high, got {pad_stiffness_range_N_per_m}")
-            pad_stiffness_range_N_per_m = (lo, hi)
-        self.pad_stiffness_range_N_per_m = pad_stiffness_range_N_per_m
-        self.weights = {"force": force_weight, "path": path_weight, "speed": speed_weight,
-                        "alignment": alignment_weight, "smoothness": smoothness_weight}
-        self.path_error_scale_m = float(path_error_scale_m)
-        self.alignment_scale_rad = float(alignment_scale_rad)
+        self.force_target_N = t.force_target_N
+        self.termination = term
+        self.time_limit_s = (1.5 * self.task.path.duration_s + 10.0 if term.time_limit_s is None
+                             else term.time_limit_s)
+        self.force_noise_std_N = sensing.force_noise_std_N
+        self.force_bias_range_N = np.array(bias_range(sensing.force_bias_N))
+        self._lag_alpha = (1.0 if sensing.force_sensor_lag_s == 0.0 else
+                           1.0 - math.exp(-t.physics_timestep_s / sensing.force_sensor_lag_s))
+        self.pad_stiffness_range_N_per_m = rnd.pad_stiffness_range_N_per_m
+        self.weights = config.reward.weights
+        self.path_error_scale_m = config.reward.path_error_scale_m
+        self.alignment_scale_rad = config.reward.alignment_scale_rad
         self.render_mode = render_mode
-        self._width, self._height = int(width), int(height)
+        self.camera_name = camera_name
+        self.width, self.height = int(width), int(height)
+        vis = self.model.vis.global_
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight,
+                                                                          self.height)
         self._renderer: mujoco.Renderer | None = None
+        self._viewer: Any = None
 
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBSERVATION_SIZE,),
                                             dtype=np.float32)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -248,29 +226,32 @@ class SurfaceFinishEnv(gym.Env):
         self._force_adr = m.sensor_adr[m.sensor(mjcf.FORCE_SENSOR).id]
         self._q_lower = self.robot.position_lower + 1e-3
         self._q_upper = self.robot.position_upper - 1e-3
-        self._filter = SecondOrderLowPass(force_filter_hz, 1.0 / physics_timestep_s)
+        rate = 1.0 / t.physics_timestep_s
+        self._filter = SecondOrderLowPass(sensing.force_filter_hz, rate)
         # The same filter on the noise- and bias-free reading: the force the paper reports.
-        self._clean_filter = SecondOrderLowPass(force_filter_hz, 1.0 / physics_timestep_s)
-        self.lift_off_at_progress = lift_off_at_progress
-        self.lift_off_duration_s = float(lift_off_duration_s)
-        self._lift_off_speed = float(lift_off_height_m) / float(lift_off_duration_s)
+        self._clean_filter = SecondOrderLowPass(sensing.force_filter_hz, rate)
+        self.start_offset_m = rnd.start_offset_m
+        self.lift_off_at_progress = rnd.lift_off_at_progress
+        self.lift_off_duration_s = rnd.lift_off_duration_s
+        self._lift_off_speed = rnd.lift_off_height_m / rnd.lift_off_duration_s
         self._warning_counts = self.data.warning.number  # view into mjData
         self._sensor_force = self.data.sensordata[self._force_adr: self._force_adr + 3]
         self._R_world_sensor = self.data.site_xmat[self._site_sensor].reshape(3, 3)
-        self._duration_s = self.task.path.duration_s
         self._pad_velocity6 = np.zeros(6)
-        self.workpiece: Workpiece = self.task.workpiece
+        self._duration_s = self.task.path.duration_s
+        self._finished_length_per_s_bar = self.task.path.speed_mps / self.task.path.length_m
+        self._s_bar: float | None = None  # None until reset
 
-    # ------------------------------------------------------------------ Gymnasium API
     @property
     def dt(self) -> float:
-        """Control period [s]: physics timestep × frame_skip."""
+        """Control period [s]: ``model.opt.timestep * frame_skip``."""
         return self.model.opt.timestep * self.frame_skip
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        options = _checked_reset_options(options)
         mujoco.mj_resetData(self.model, self.data)
-        self._reset_model()
+        self._reset_model(options)
         mujoco.mj_forward(self.model, self.data)
         f = compensated_normal_force(self._sensor_force, self._R_world_sensor, self._tool_mass_kg)
         self._clean_filter.reset(f)
@@ -279,16 +260,19 @@ class SurfaceFinishEnv(gym.Env):
         self._lift_off_until = None
         self._s_bar, self._surface = None, None
         self._update_path_state()
-        self._prev_action = np.zeros(6)
+        self._prev_action = np.zeros(ACTION_SIZE)
         self._time_off_contact = 0.0
         self._normal_force, self._in_contact = self._contact_normal_force()
         self._time_in_flight = 0.0 if self._in_contact else float("inf")
         self._tip_previous = self.data.site_xpos[self._site_tip].copy()
+        self._finished_fraction = 0.0
         obs = self._get_obs()
         return obs, self._info_base(self._in_contact, self._normal_force)
 
     def step(self, action: np.ndarray):
-        action = np.asarray(action, dtype=float).reshape(6)
+        if self._s_bar is None:
+            raise ResetNeeded("call reset() before step()")
+        action = np.asarray(action, dtype=float).reshape(ACTION_SIZE)
         if not np.all(np.isfinite(action)):
             raise ValueError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)
@@ -306,7 +290,7 @@ class SurfaceFinishEnv(gym.Env):
             self._sample_force()  # the F/T sensor runs at the physics rate
             if d.ncon > 0:
                 if (ncon_before == 0 and onset_velocity is None
-                        and self._time_in_flight >= self.landing_debounce_s):
+                        and self._time_in_flight >= self.termination.landing_debounce_s):
                     # A landing: the pad tip's velocity along the normal, towards the part,
                     # over the substep before the touch (not the glide's contact flicker).
                     onset_velocity = float((self._tip_previous - tip)
@@ -316,10 +300,15 @@ class SurfaceFinishEnv(gym.Env):
                 self._time_in_flight += h
                 self._tip_previous = tip.copy()  # in flight: for the touch-down velocity
         mujoco.mj_kinematics(m, d)
+        s_bar_before = self._s_bar
         self._update_path_state()
         normal_force, in_contact = self._contact_normal_force()
         self._normal_force, self._in_contact = normal_force, in_contact
         self._time_off_contact = 0.0 if in_contact else self._time_off_contact + self.dt
+        if in_contact and self._path_error_m <= self.termination.completion_path_error_m \
+                and self._s_bar > s_bar_before:
+            self._finished_fraction += (self._s_bar - s_bar_before) \
+                * self._finished_length_per_s_bar
         reward, reward_info = self._get_reward(action, self._clean_filter.output)
         reason = self._termination_reason(normal_force)
         terminated = reason is not None
@@ -337,54 +326,71 @@ class SurfaceFinishEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self._height, self._width)
-        self._renderer.update_scene(self.data, camera=mjcf.TOOL_CAMERA)
-        return self._renderer.render()
+        """``rgb_array``: an (height, width, 3) uint8 frame from ``camera_name``; ``human``:
+        the state shown in MuJoCo's passive viewer."""
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer.update_scene(self.data, camera=self.camera_name)
+            return self._renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                from mujoco import viewer
+
+                self._viewer = viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+        return None
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
 
     # ------------------------------------------------------------------ model state
-    def _reset_model(self) -> None:
-        """Draw the registration error and the sensor bias, place the arm at the start."""
+    def _reset_model(self, options: dict[str, Any]) -> None:
+        """Draw the registration error, the sensor bias and the pad stiffness (or take them
+        from ``options``), place the arm at the start."""
         rng = self.np_random
         nominal = self.task.workpiece
+        # Draws first, in a fixed order, so that an option does not shift the other draws.
         translation = rng.uniform(-1.0, 1.0, 3) * self.registration_translation_m
         rotation = rng.uniform(-1.0, 1.0, 3) * self.registration_rotation_rad
+        translation = options.get("registration_translation_m", translation)
+        rotation = options.get("registration_rotation_rad", rotation)
         self.workpiece = nominal.displaced(translation, rotation)
         self.data.mocap_pos[self._mocap] = self.workpiece.p_world_workpiece
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, self.workpiece.R_world_workpiece.ravel())
         self.data.mocap_quat[self._mocap] = quat
-        self._force_bias = float(rng.uniform(*self.force_bias_range_N))
+        self._force_bias = float(options.get("force_bias_N",
+                                             rng.uniform(*self.force_bias_range_N)))
         tool = self.robot.tool
         stiffness = tool.pad_stiffness_N_per_m
         if self.pad_stiffness_range_N_per_m is not None:
             stiffness = float(rng.uniform(*self.pad_stiffness_range_N_per_m))
+        stiffness = float(options.get("pad_stiffness_N_per_m", stiffness))
         joint = self._pad_joint
         self.model.jnt_stiffness[joint] = stiffness
         self.model.dof_damping[self.model.jnt_dofadr[joint]] = (
             2.0 * tool.pad_damping_ratio * math.sqrt(stiffness * tool.pad_mass_kg))
         self.pad_stiffness_N_per_m = stiffness
-        q = self._start_configuration()
+        q = self._start_configuration(options.get("start_offset_m", self.start_offset_m))
         self.data.qpos[:6] = q
         self.data.act[:6] = q  # the servos' position targets
         self.data.qvel[:] = 0.0
         # The pad at rest on its spring: weight along the slide axis (tool z) / stiffness.
         z_tool_world_z = self.robot.tcp_pose(q).rotation[2, 2]
-        self.data.qpos[6] = -tool.pad_mass_kg * 9.81 * z_tool_world_z / stiffness
+        self.data.qpos[6] = -tool.pad_mass_kg * GRAVITY_MPS2 * z_tool_world_z / stiffness
 
-    def _start_configuration(self) -> np.ndarray:
+    def _start_configuration(self, start_offset_m: float) -> np.ndarray:
         q = np.asarray(self.task.q_start, dtype=float)
         T_start = self.robot.tcp_pose(q)
         normal_nominal = -T_start.rotation[:, 2]  # tool z points into the surface
         clearance = self.workpiece.closest_point(T_start.translation).signed_distance_m
-        lift = max(self.start_offset_m, 5e-4 - clearance if clearance < -1e-6 else 0.0)
+        lift = max(start_offset_m, 5e-4 - clearance if clearance < -1e-6 else 0.0)
         if lift <= 0.0:
             return q.copy()
         target = pin.SE3(T_start.rotation, T_start.translation + lift * normal_nominal)
@@ -428,7 +434,7 @@ class SurfaceFinishEnv(gym.Env):
         # contacts are frictionless (condim 1): each active contact has one constraint row,
         # whose force is the normal force along the contact frame's first axis. A heightfield
         # gives several contacts on neighbouring prisms with slightly different normals: the
-        # normal force is their vector sum projected on the analytic surface normal.
+        # normal force is their vector sum projected on the surface model's normal.
         address = d.contact.efc_address
         active = address >= 0
         if not active.any():
@@ -520,11 +526,16 @@ class SurfaceFinishEnv(gym.Env):
         d = self.data
         if self._warning_counts.any() or not math.isfinite(d.qvel.sum()):
             return "unstable_simulation"
+        term = self.termination
         if self._s_bar >= self._duration_s - 0.5 * self.dt:
-            return "path_completed"
-        if normal_force > self.max_force_N:
+            if self._finished_fraction >= term.completion_contact_fraction:
+                return "path_completed"
+            return "path_end_uncovered"
+        if self._path_error_m > term.max_path_error_m:
+            return "left_path"
+        if normal_force > term.max_force_N:
             return "excessive_force"
-        if self._time_off_contact >= self.max_off_contact_s:
+        if self._time_off_contact >= term.max_off_contact_s:
             return "lost_contact"
         q = d.qpos[:6]
         if ((q <= self._q_lower) | (q >= self._q_upper)).any():
@@ -542,37 +553,81 @@ class SurfaceFinishEnv(gym.Env):
             "scaled_arc_length_s": self._s_bar,
             "in_contact": bool(in_contact),
             "tool_axis_error_rad": self._tool_axis_error_rad,
+            "finished_fraction": self._finished_fraction,
             "time_s": float(self.data.time),
             "pad_tip_world_m": self._tip_world,
         }
 
 
-def _make_task(task: FinishingTask | str, robot: RobotModel, speed_mps: float) -> FinishingTask:
-    if isinstance(task, FinishingTask):
-        return task
-    if task == "planned":
-        return planned_task(robot.name, "waypoints")
-    if task == "planned-trajectory":
-        return planned_task(robot.name, "trajectory")
-    if task == "spline":
-        return spline_task(robot, speed_mps)
-    raise ValueError(f"unknown task {task!r}; valid tasks: {list(TASKS)} or a FinishingTask")
+def make_task(config: SetupConfig, robot: RobotModel) -> FinishingTask:
+    """The ``FinishingTask`` of ``config`` for ``robot``: ``config.task`` as given, a saved
+    plan (.npz), or one of ``TASKS`` on ``config.workpiece`` (planned on the fly, then cached,
+    for a part other than the shipped blade plan's)."""
+    if isinstance(config.task, FinishingTask):
+        return config.task
+    workpiece = resolve_workpiece(config)
+    if isinstance(config.task, (str, Path)) and str(config.task).endswith(".npz"):
+        return PlannedTaskData.load(config.task).task(workpiece=workpiece)
+    if config.task == "spline":
+        return spline_task(robot, config.path_speed_mps, workpiece=workpiece)
+    if config.task in ("planned", "planned-trajectory"):
+        source = "waypoints" if config.task == "planned" else "trajectory"
+        if _is_shipped_blade(config):
+            return planned_task(robot.name, source)
+        return plan_weave_task(robot, workpiece)[0].task(source, workpiece=workpiece)
+    raise ValueError(f"unknown task {config.task!r}; valid tasks: {list(TASKS)}, a saved plan "
+                     "(.npz) or a FinishingTask")
 
 
-def _check_positive(**values: float) -> None:
-    for name, value in values.items():
-        if not (np.isfinite(value) and value > 0.0):
-            raise ValueError(f"{name} must be a positive finite number, got {value}")
+def resolve_workpiece(config: SetupConfig) -> Workpiece:
+    """The nominal part of ``config``: a ``Workpiece`` as given, a built-in part, or a file
+    (``planners.parts.load_workpiece``), at ``config.placement`` (default: the robot's)."""
+    if isinstance(config.workpiece, Workpiece):
+        return config.workpiece
+    try:
+        from planners.parts import load_workpiece
+    except ImportError:  # TODO(lead): remove once planners.parts.load_workpiece lands
+        if config.workpiece not in BUILTIN_PARTS:
+            raise
+        from planners.parts import builtin_surface
+
+        return Workpiece.placed(builtin_surface(config.workpiece), config.placement
+                                or default_placement(config.robot), name=config.workpiece)
+    return load_workpiece(config.workpiece, config.placement, units=config.units,
+                          approach=config.approach, robot_name=config.robot)
 
 
-def _check_nonnegative(**values: float) -> None:
-    for name, value in values.items():
-        if not (np.isfinite(value) and value >= 0.0):
-            raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+def _is_shipped_blade(config: SetupConfig) -> bool:
+    return (config.workpiece == "blade" and config.approach == (0.0, 0.0, 1.0)
+            and (config.placement is None or tuple(config.placement) in (
+                default_placement(config.robot), (*default_placement(config.robot), 0, 0, 0))))
 
 
-def _per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
-    if not (np.all(np.isfinite(arr)) and np.all(arr >= 0.0)):
-        raise ValueError(f"{name} must be >= 0 (a number or one per axis), got {value}")
-    return arr
+def _checked_reset_options(options: dict[str, Any] | None) -> dict[str, Any]:
+    """``reset`` options as validated values; ``ValueError`` naming the valid keys."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+    unknown = set(options) - set(RESET_OPTIONS)
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}; valid: "
+                         + "; ".join(f"{k}: {v}" for k, v in RESET_OPTIONS.items()))
+    out: dict[str, Any] = {}
+    for key, value in options.items():
+        if key.startswith("registration"):
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"reset option {key} must be 3 finite numbers, got {value!r}")
+            out[key] = arr
+        else:
+            v = float(value)
+            if not math.isfinite(v) or (key != "force_bias_N" and v < 0.0) or (
+                    key == "pad_stiffness_N_per_m" and v == 0.0):
+                raise ValueError(f"reset option {key} = {value!r} is out of range")
+            out[key] = v
+    return out
+
+
+SurfaceFinishEnv.__doc__ = (SurfaceFinishEnv.__doc__ or "").replace(
+    "{defaults}", defaults_table().replace("\n", "\n    "))

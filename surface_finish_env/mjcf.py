@@ -8,7 +8,7 @@ the planned dynamics agree. Bodies and sites named here are part of the env's co
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -34,12 +34,18 @@ class ContactParameters:
     law. Friction is not MuJoCo's: a spinning pad slides everywhere in its contact spot, so the
     net tangential force is viscous, F = -mu N v / (omega a) (derived in ``tool_friction``)."""
 
-    friction_coefficient: float = 0.3  # mu, pad on workpiece
-    spindle_speed_rad_s: float = 2.0 * np.pi * 1500.0 / 60.0  # omega: 1500 rpm
-    contact_spot_radius_m: float = 0.01  # a: radius of the pad's contact spot
-    solref_timeconst_s: float | None = None  # None: two physics steps
-    solref_dampratio: float = 1.0
-    solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    friction_coefficient: float = field(default=0.3, metadata={
+        "doc": "Coulomb friction μ of the pad on the part [-]"})
+    spindle_speed_rad_s: float = field(default=2.0 * np.pi * 1500.0 / 60.0, metadata={
+        "doc": "spindle speed ω (1500 rpm) [rad/s]"})
+    contact_spot_radius_m: float = field(default=0.01, metadata={
+        "doc": "radius a of the pad's contact spot [m]"})
+    solref_timeconst_s: float | None = field(default=None, metadata={
+        "doc": "MuJoCo contact time constant [s]; None: two physics steps"})
+    solref_dampratio: float = field(default=1.0, metadata={
+        "doc": "MuJoCo contact damping ratio [-]"})
+    solimp: tuple[float, float, float, float, float] = field(
+        default=(0.95, 0.99, 0.001, 0.5, 2.0), metadata={"doc": "MuJoCo contact impedance"})
 
     def __post_init__(self) -> None:
         if not self.friction_coefficient >= 0.0:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
-from planners.parts import default_workpiece
+from planners.parts import Workpiece, default_workpiece
 from planners.programs import DEFAULT_WAYPOINT_COUNT, weave_waypoints
 from planners.robot import RobotModel, load_robot
 from surface_finish_env.task import FinishingTask, waypoint_curve_path
@@ -52,8 +52,11 @@ class PlannedTaskData:
     torque_fraction: float
     max_path_deviation_m: float  # of the optimal path from the waypoint curve [m]
 
-    def task(self, path_source: str = "waypoints") -> FinishingTask:
-        """The finishing task with the path from ``path_source`` (``PATH_SOURCES``)."""
+    def task(self, path_source: str = "waypoints",
+             workpiece: Workpiece | None = None) -> FinishingTask:
+        """The finishing task with the path from ``path_source`` (``PATH_SOURCES``) on
+        ``workpiece`` (the part the plan was made for; default: the blade at the robot's
+        default placement)."""
         if path_source == "waypoints":
             robot = load_robot(self.robot)
             poses = [robot.tcp_pose(q) for q in self.waypoints_q]
@@ -65,8 +68,8 @@ class PlannedTaskData:
                                              tool_axes_world=self.trajectory_axes_world)
         else:
             raise ValueError(f"unknown path_source {path_source!r}; valid: {list(PATH_SOURCES)}")
-        return FinishingTask(path, self.waypoints_q[0].copy(), default_workpiece(self.robot),
-                             self.waypoints_q)
+        workpiece = default_workpiece(self.robot) if workpiece is None else workpiece
+        return FinishingTask(path, self.waypoints_q[0].copy(), workpiece, self.waypoints_q)
 
     def save(self, file: str | Path) -> None:
         np.savez_compressed(
@@ -99,14 +102,16 @@ def planned_task(robot_name: str, path_source: str = "waypoints") -> FinishingTa
     return PlannedTaskData.load(file).task(path_source)
 
 
-def plan_blade_task(
-    robot: RobotModel, count: int = DEFAULT_WAYPOINT_COUNT,
+def plan_weave_task(
+    robot: RobotModel, workpiece: Workpiece | None = None, count: int = DEFAULT_WAYPOINT_COUNT,
     torque_fraction: float = DEFAULT_TORQUE_FRACTION, **planner_options,
 ):
-    """Plan the blade task from scratch: (PlannedTaskData, OptimalTrajectory)."""
+    """Plan the weave on ``workpiece`` (default: the blade at the robot's default placement)
+    from scratch: (PlannedTaskData, OptimalTrajectory)."""
     from planners.trajectory_optimization import plan_time_optimal
 
-    waypoints = weave_waypoints(robot, count, default_workpiece(robot.name))
+    workpiece = default_workpiece(robot.name) if workpiece is None else workpiece
+    waypoints = weave_waypoints(robot, count, workpiece)
     trajectory = plan_time_optimal(robot, waypoints.q, torque_fraction=torque_fraction,
                                    **planner_options)
     points, axes = trajectory.cartesian_samples(robot)

@@ -37,10 +37,12 @@ def waypoint_curve_path(
 
 
 def spline_task(robot: RobotModel, speed_mps: float = 0.1,
-                count: int = DEFAULT_WAYPOINT_COUNT) -> FinishingTask:
-    """The task without the planner: the arc-length spline through the blade's surface
-    waypoints at ``speed_mps``, tool axis along the surface normal."""
-    workpiece = default_workpiece(robot.name)
+                count: int = DEFAULT_WAYPOINT_COUNT,
+                workpiece: Workpiece | None = None) -> FinishingTask:
+    """The task without the planner: the arc-length spline through the weave's surface
+    waypoints on ``workpiece`` (default: the blade at the robot's default placement) at
+    ``speed_mps`` [m/s], tool axis along the surface normal."""
+    workpiece = default_workpiece(robot.name) if workpiece is None else workpiece
     waypoints = weave_waypoints(robot, count, workpiece)
     path = waypoint_curve_path(waypoints.path.points_world, -waypoints.path.normals_world,
                                speed_mps)

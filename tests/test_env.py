@@ -1,5 +1,6 @@
 """SurfaceFinish-v0: API conformance, determinism, rewards, terminations, sensing."""
 
+import os
 import subprocess
 import sys
 
@@ -109,17 +110,78 @@ def test_non_finite_action_raises_before_reaching_mujoco(env, bad):
     [
         (dict(robot="kuka"), r"valid robots: \['ur10', 'ur5'\]"),
         (dict(control_rate_hz=300.0), "whole multiple"),
+        (dict(control_rate_hz=float("nan")), "control_rate_hz must be a positive finite"),
+        (dict(physics_timestep_s=0.0), "physics_timestep_s must be a positive finite"),
         (dict(force_target_N=-1.0), "force_target_N"),
-        (dict(render_mode="human"), "valid"),
+        (dict(force_target_N=60.0), r"force_target_N 60.0 N must be below max_force_N 50.0"),
+        (dict(time_limit_s=0.0), "time_limit_s must be a positive finite"),
+        (dict(time_limit_s=float("nan")), "time_limit_s must be a positive finite"),
+        (dict(landing_debounce_s=-0.01), "landing_debounce_s must be a finite number >= 0"),
+        (dict(render_mode="ascii"), r"valid: \[None, 'human', 'rgb_array'\]"),
+        (dict(camera_name="ceiling"), r"unknown camera 'ceiling'; valid: \['overview'"),
         (dict(registration_rotation_rad=-0.1), "registration_rotation_rad"),
-        (dict(task="circle"), r"valid tasks: \['planned', 'planned-trajectory', 'spline'\]"),
+        (dict(task="circle"), r"valid tasks: \['planned', 'planned-trajectory', 'spline'\], a"),
         (dict(force_bias_N=(1.0, 0.5)), "force_bias_N"),
         (dict(pad_stiffness_range_N_per_m=(0.0, 10.0)), "pad_stiffness_range_N_per_m"),
+        (dict(max_path_error_m=0.005), "completion_path_error_m 0.01 m must not exceed"),
+        (dict(forse_target_N=10.0), r"unknown env option 'forse_target_N'; valid options"),
     ],
 )
 def test_invalid_options_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
         SurfaceFinishEnv(**kwargs)
+
+
+def test_step_before_reset_is_named():
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):
+        SurfaceFinishEnv().step(np.zeros(6, dtype=np.float32))
+
+
+def test_reset_rejects_unknown_options_and_applies_known_ones(env):
+    with pytest.raises(ValueError, match=r"unknown reset options \['seed_offset'\]; valid: "
+                                         r"registration_translation_m"):
+        env.reset(seed=0, options={"seed_offset": 1})
+    with pytest.raises(ValueError, match="registration_translation_m must be 3 finite"):
+        env.reset(seed=0, options={"registration_translation_m": [0.0, np.nan, 0.0]})
+    shift = np.array([0.001, -0.002, 0.0005])
+    env.reset(seed=0, options={"registration_translation_m": shift, "force_bias_N": 0.7,
+                               "pad_stiffness_N_per_m": 3000.0})
+    np.testing.assert_allclose(env.workpiece.p_world_workpiece,
+                               env.task.workpiece.p_world_workpiece + shift, atol=1e-15)
+    assert env._force_bias == 0.7 and env.pad_stiffness_N_per_m == 3000.0
+    env.reset(seed=0)  # options hold for one episode only
+    np.testing.assert_array_equal(env.workpiece.p_world_workpiece,
+                                  env.task.workpiece.p_world_workpiece)
+
+
+def test_flying_off_the_path_is_not_success(env):
+    """Projected progress alone called this run complete after 287 steps: the pad never
+    touches the part and drifts 0.45 m off the path. It must end as 'left_path'."""
+    env.reset(seed=0)
+    action = np.array([0.1, -0.1, 0, 0, 0, 0], dtype=np.float32)
+    for _ in range(2000):
+        _, _, terminated, truncated, info = env.step(action)
+        assert not info["is_success"]
+        if terminated or truncated:
+            break
+    assert info["termination_reason"] == "left_path"
+    assert info["path_error_m"] > env.termination.max_path_error_m
+    assert info["finished_fraction"] < env.termination.completion_contact_fraction
+
+
+def test_following_the_path_above_the_part_is_not_success():
+    """The part 12 mm lower than planned and a tracker that does not press: the pad flies
+    the whole path on the path but off the part, and the end is 'path_end_uncovered'."""
+    env = SurfaceFinishEnv(max_off_contact_s=100.0)
+    obs, _ = env.reset(seed=0, options={"registration_translation_m": [0.0, 0.0, -0.012]})
+    tracker = SimpleTracker(env, force_target_N=0.0)
+    for _ in range(int(env.time_limit_s / env.dt)):
+        obs, _, terminated, truncated, info = env.step(tracker(obs))
+        assert not info["in_contact"]
+        if terminated or truncated:
+            break
+    assert info["termination_reason"] == "path_end_uncovered" and not info["is_success"]
+    assert info["finished_fraction"] == 0.0
 
 
 def test_held_tool_sensor_agrees_with_contact_force():
@@ -147,7 +209,9 @@ def test_following_the_path_completes_it():
             onsets.append(info["contact_onset_normal_velocity_mps"])
         if terminated or truncated:
             break
+    assert onsets == []  # it starts on the part and never leaves it: no landing
     assert info["termination_reason"] == "path_completed" and info["is_success"]
+    assert info["finished_fraction"] >= env.termination.completion_contact_fraction
     assert terminated and not truncated
     assert info["progress"] == pytest.approx(1.0, abs=0.01)
 
@@ -221,14 +285,20 @@ def test_contact_onset_reports_normal_approach_velocity():
     assert 0.0 < onset < 0.2
 
 
-def test_rgb_array_render_from_the_tool_camera():
-    pytest.importorskip("mujoco")
-    env = SurfaceFinishEnv(render_mode="rgb_array", width=64, height=48)
+@pytest.mark.skipif(os.environ.get("MUJOCO_GL") is None and not os.environ.get("DISPLAY"),
+                    reason="no OpenGL backend: install libegl1 (CI does) or set MUJOCO_GL")
+@pytest.mark.parametrize("camera", ["overview", "tool_camera"])
+def test_rgb_array_render_shows_the_scene(camera):
+    """Frames larger than the model's default 640 x 480 offscreen buffer (settled at
+    construction), from either camera; the arm moving changes the picture."""
+    env = SurfaceFinishEnv(render_mode="rgb_array", width=800, height=600, camera_name=camera)
     env.reset(seed=0)
-    try:
-        frame = env.render()
-    except Exception as exc:  # no OpenGL context on this machine
-        pytest.skip(f"no rendering backend: {exc}")
-    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
-    assert frame.std() > 0.0
+    first = env.render()
+    assert first.shape == (600, 800, 3) and first.dtype == np.uint8
+    assert first.std() > 5.0  # not a blank image
+    action = np.zeros(6, dtype=np.float32)
+    action[0] = 0.5  # turn the base: the arm (and with it the tool camera) moves
+    for _ in range(20):
+        env.step(action)
+    assert np.abs(env.render().astype(float) - first).mean() > 1.0
     env.close()

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from baselines.metrics import EpisodeLog, average_metrics, episode_metrics, removal_profile
+from baselines.metrics import (
+    EpisodeLog,
+    average_metrics,
+    episode_metrics,
+    null_reasons,
+    removal_profile,
+)
 
 DT = 0.008
 V_D = 0.1
@@ -22,6 +28,7 @@ def synthetic_log(force: np.ndarray, speed: np.ndarray | None = None) -> Episode
             "filtered_normal_force_N": force[k], "in_contact": True,
             "path_error_m": 1e-4 * (k % 2), "speed_mps": speed[k],
             "progress": min(arc[k] / LENGTH, 1.0), "tool_axis_error_rad": 0.01,
+            "finished_fraction": min(arc[k] / LENGTH, 1.0),
             "is_success": k == n - 1,
         })
     return log
@@ -90,3 +97,24 @@ def test_average_takes_means_and_worst_impact():
     assert avg["force_rmse_N"] == 2.0
     assert avg["impact_normal_velocity_mps"] == 0.004
     assert avg["episodes"] == 2
+
+
+def test_an_episode_without_contact_has_undefined_metrics_with_reasons():
+    """No in-contact step: the tracking metrics have no value (NaN, written as JSON null),
+    the mean over episodes stays undefined (it is not the mean of the others), and each
+    undefined metric has a reason."""
+    n = int(LENGTH / V_D / DT)
+    flying = synthetic_log(np.zeros(n))
+    flying.in_contact = [False] * n
+    flying.completed = False
+    m = episode_metrics(flying)
+    assert np.isnan(m["force_rmse_N"]) and np.isnan(m["path_rmse_m"])
+    assert m["contact_fraction"] == 0.0 and m["completion_rate"] == 0.0
+    good = episode_metrics(synthetic_log(np.full(n, 10.0)))
+    avg = average_metrics([good, m])
+    assert np.isnan(avg["force_rmse_N"]) and avg["contact_fraction"] == pytest.approx(0.5)
+    reasons = null_reasons(avg)
+    assert set(reasons) >= {"force_rmse_N", "force_max_N", "path_rmse_m",
+                            "removal_uniformity_cov"}
+    assert "no in-contact step" in reasons["force_max_N"]
+    assert "contact_fraction" not in reasons

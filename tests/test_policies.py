@@ -51,13 +51,60 @@ def test_predict_protocol_single_and_batched():
     assert obs.shape == (OBSERVATION_SIZE,)
 
 
-def test_sb3_evaluate_policy_scores_the_reference():
+def test_sb3_evaluate_policy_scores_the_reference_like_our_loop():
+    """SB3's evaluate_policy drives the policy through a VecEnv (batched observations,
+    episode_start from its own bookkeeping): on the deterministic nominal scenario its return
+    is exactly the return of our own loop."""
     evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
     env = make_scenario_env("nominal")
     policy = reference_policy(env)
     mean_reward, _ = evaluation.evaluate_policy(policy, env, n_eval_episodes=1,
                                                 deterministic=True, warn=False)
-    assert np.isfinite(mean_reward) and mean_reward < 0.0
+    obs, _ = env.reset(seed=0)
+    total, start = 0.0, np.array([True])
+    while True:
+        action, _ = policy.predict(obs, episode_start=start)
+        start = np.array([False])
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        if terminated or truncated:
+            break
+    assert info["is_success"]
+    # DummyVecEnv keeps rewards in float32: ~300 steps of rounding at 6e-8 each
+    assert mean_reward == pytest.approx(total, rel=1e-6)
+
+
+def test_a_plain_predict_loop_follows_the_path():
+    """``predict(obs)`` without episode_start is not a start (sb3-contrib's recurrent
+    protocol): the controller keeps its state, so a plain loop completes the path in the
+    same steps as the protocol loop (it used to reset every call and crawl)."""
+    env = make_scenario_env("nominal")
+    counts = []
+    for plain in (False, True):
+        policy = reference_policy(env)
+        obs, _ = env.reset(seed=0)
+        for step in range(1, 5000):
+            if plain:
+                action, _ = policy.predict(obs)
+            else:
+                action, _ = policy.predict(obs, episode_start=np.array([step == 1]))
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        assert info["termination_reason"] == "path_completed"
+        counts.append(step)
+    assert counts[0] == counts[1]
+
+
+def test_controller_policies_accept_a_wrapped_env():
+    import gymnasium as gym
+
+    env = gym.make("SurfaceFinish-v0")
+    obs, _ = env.reset(seed=0)
+    action, _ = reference_policy(env).predict(obs, episode_start=np.array([True]))
+    assert action.shape == (6,) and np.all(np.abs(action) <= 1.0)
+    with pytest.raises(TypeError, match="needs a SurfaceFinishEnv"):
+        reference_policy(gym.make("Pendulum-v1"))
 
 
 @pytest.fixture(scope="module")
@@ -86,9 +133,16 @@ def test_reference_lands_softly_and_naive_does_not():
     assert ref["force_max_N"] <= 2.0 * 10.0
 
 
-def test_every_scenario_builds():
-    for name in SCENARIOS:
-        make_scenario_env(name).reset(seed=0)
+def test_every_scenario_sets_its_options():
+    from dataclasses import fields
+
+    for name, options in SCENARIOS.items():
+        env = make_scenario_env(name)
+        env.reset(seed=0)
+        values = {f.name: getattr(getattr(env.config, group), f.name)
+                  for group in ("setup", "sensing", "randomization", "reward", "termination")
+                  for f in fields(getattr(env.config, group))}
+        assert {k: values[k] for k in options} == options
 
 
 def test_tool_axis_hold_keeps_the_tool_on_the_normal(nominal_metrics):

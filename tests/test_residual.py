@@ -9,16 +9,15 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from baselines.agent_files import CONFIG_FILE, PolicyLoadError, load_residual_policy
 from baselines.policies import reference_policy
-from baselines.policy_loading import PolicyLoadError, load_policy
+from baselines.policy_loading import load_policy
 from baselines.residual import (
     AGENT_OBSERVATION_SIZE,
-    CONFIG_FILE,
     RESIDUAL_REWARD_TERMS,
     ResidualEnv,
     ResidualPolicy,
     ResidualSettings,
-    load_residual_policy,
     make_residual_env,
 )
 from planners.controller.tcp_state import tcp_state
@@ -33,7 +32,7 @@ TINY = dict(timesteps=200, learning_starts=50, eval_every_steps=100, eval_episod
 
 
 def test_zero_residual_reproduces_the_reference_exactly():
-    wrapped = make_residual_env(SCENARIO)
+    wrapped = make_residual_env(SCENARIO, ResidualSettings(force_reward_scale=1.0))
     env = make_scenario_env(SCENARIO)
     policy = reference_policy(env)
     obs_w, _ = wrapped.reset(seed=7)
@@ -58,7 +57,7 @@ def test_zero_residual_reproduces_the_reference_exactly():
 @pytest.mark.parametrize("component", range(6))
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_full_twist_residual_moves_the_tool_by_exactly_the_scale(component, sign):
-    settings = ResidualSettings()
+    settings = ResidualSettings(linear_scale_mps=0.005, angular_scale_rad_s=0.05)
     env = make_residual_env(SCENARIO, settings)
     obs, _ = env.reset(seed=1)
     base = obs[OBSERVATION_SIZE:OBSERVATION_SIZE + 6].astype(float)
@@ -162,7 +161,8 @@ def test_reward_is_the_env_reward_plus_the_documented_penalty():
 
 
 def test_settings_reject_bad_options_with_the_valid_ones():
-    from baselines.training import TrainingSettings, algorithm_class, algorithm_kwargs
+    from baselines.algorithms import algorithm_class
+    from baselines.training import TrainingSettings, algorithm_kwargs
 
     with pytest.raises(ValueError, match=r"unknown base policy 'pid'; valid: \['reference'"):
         ResidualSettings(base="pid")
@@ -210,8 +210,8 @@ def test_training_writes_everything_to_reload_and_inspect(trained):
 
 
 def test_saved_agent_reloads_and_acts_exactly_like_the_trained_one(trained):
-    env, loaded, hook = load_residual_policy(trained.out_dir, SCENARIO)
-    assert hook is None and loaded.normalizer is not None
+    env, loaded = load_residual_policy(trained.out_dir, SCENARIO)
+    assert loaded.normalizer is not None
     twin = make_scenario_env(SCENARIO)
     live = ResidualPolicy(twin, trained.model, ResidualSettings(), trained.normalizer)
     wrapped = make_residual_env(SCENARIO)  # the training env, driven by the live model
@@ -229,7 +229,7 @@ def test_saved_agent_reloads_and_acts_exactly_like_the_trained_one(trained):
         obs, *_ = env.step(action)
         np.testing.assert_array_equal(obs_w[:OBSERVATION_SIZE], obs)
         start = np.array([False])
-    env2, policy2, _ = load_policy(f"residual:{trained.out_dir}", "nominal")
+    env2, policy2 = load_policy(f"residual:{trained.out_dir}", "nominal")
     assert env2.pad_stiffness_range_N_per_m is None  # the scenario asked for, not the trained
     assert isinstance(policy2, ResidualPolicy)
 
@@ -245,6 +245,33 @@ def test_loading_a_bad_directory_names_the_problem(tmp_path, trained):
     (tmp_path / CONFIG_FILE).write_text(json.dumps(config))
     with pytest.raises(PolicyLoadError, match="missing vecnormalize.pkl"):
         load_residual_policy(tmp_path, SCENARIO)
+    (tmp_path / "vecnormalize.pkl").write_text("not statistics\n")
+    with pytest.raises(PolicyLoadError, match=r"vecnormalize.pkl is not saved VecNormalize "
+                                              r"statistics \(a text file\)"):
+        load_residual_policy(tmp_path, SCENARIO)
+
+
+def test_a_saved_agent_refuses_another_robot_and_foreign_models(tmp_path, trained):
+    """The agent's base controller and observations are its robot's: evaluating it on
+    another robot is refused, not silently run on the saved one."""
+    with pytest.raises(PolicyLoadError, match="was trained on ur10; it cannot drive ur5"):
+        load_policy(f"residual:{trained.out_dir}", SCENARIO, robot="ur5")
+    env, _ = load_policy(f"residual:{trained.out_dir}", SCENARIO, robot="ur10")
+    assert env.robot.name == "ur10"
+    import zipfile
+
+    bad = tmp_path / "model.zip"
+    with zipfile.ZipFile(trained.out_dir / "model.zip") as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():  # the model without the pickled data (its spaces)
+            if item.filename != "data":
+                dst.writestr(item, src.read(item.filename))
+    from baselines.agent_files import load_model
+
+    with pytest.raises(PolicyLoadError, match=r"model.zip is not a saved SAC model \(a zip"):
+        load_model("sac", bad)
+    (tmp_path / "text.zip").write_text("hello")
+    with pytest.raises(PolicyLoadError, match=r"text.zip is not a saved SAC model \(a text"):
+        load_model("sac", tmp_path / "text.zip")
 
 
 def test_cli_trains_and_the_agent_evaluates(tmp_path, capsys):
@@ -265,14 +292,33 @@ def test_cli_trains_and_the_agent_evaluates(tmp_path, capsys):
 def test_cli_rejects_bad_options_clearly(tmp_path, capsys, monkeypatch):
     from baselines.cli import main
 
-    assert main(["train", "--algo", "dqn", "--timesteps", "10", "--out", str(tmp_path)]) == 2
-    assert "unknown algo 'dqn'; valid algos: ['sac', 'td3', 'ppo']" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--algo", "dqn", "--timesteps", "10", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert "invalid choice: 'dqn' (choose from 'sac', 'td3', 'ppo')" in capsys.readouterr().err
     find_spec = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "tensorboard" else find_spec(name, *a))
     assert main(["train", "--tensorboard", "--timesteps", "10", "--out", str(tmp_path)]) == 2
     assert "pip install tensorboard" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # nothing trained
+
+
+def test_train_refuses_an_earlier_run_unless_overwrite(tmp_path, capsys):
+    """A new configuration never mixes with an old run's checkpoints: the folder is refused
+    at second 0, and --overwrite clears the old run's files before training."""
+    from baselines.cli import main
+    from baselines.training import prepare_output_dir
+
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "model_50000_steps.zip").write_bytes(b"old")
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["train", "--timesteps", "10", "--out", str(tmp_path)]) == 2
+    assert "already holds a training run (checkpoints); pass --overwrite" in \
+        capsys.readouterr().err
+    prepare_output_dir(tmp_path, overwrite=True)
+    assert not (tmp_path / "checkpoints").exists()
+    assert (tmp_path / "notes.txt").read_text() == "mine"  # not a run file: kept
 
 
 def test_importing_the_residual_modules_does_not_import_torch():

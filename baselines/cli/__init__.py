@@ -1,7 +1,10 @@
 """The ``surface-finish`` command line: one subcommand per module in this package.
 
 Each module defines ``add_parser(subparsers)``, which registers its subcommand and sets
-``func(args) -> int`` as the parser default. Heavy imports happen inside ``func``.
+``func(args) -> int`` as the parser default. Heavy imports (CasADi solves, MuJoCo models,
+torch) happen inside ``func``; ``add_parser`` imports only the constants its choices come from.
+Exit status: 0 on success, 2 on bad input or a failed solve (one line on stderr naming the
+cause).
 """
 
 from __future__ import annotations
@@ -10,23 +13,20 @@ import argparse
 import importlib
 import sys
 
+from baselines.video import select_gl_backend
+
 SUBCOMMANDS = ("waypoints", "plan", "bench", "evaluate", "demo", "train")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    select_gl_backend()  # before any subcommand imports MuJoCo (it reads MUJOCO_GL once)
     parser = argparse.ArgumentParser(
         prog="surface-finish",
         description="Robotic surface finishing: waypoints, time-optimal planning, simulation.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(f"baselines.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"baselines.cli.{name}":
-                raise
-            continue  # subcommand not built yet
-        module.add_parser(sub)
+        importlib.import_module(f"baselines.cli.{name}").add_parser(sub)
     return parser
 
 

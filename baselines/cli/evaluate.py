@@ -3,55 +3,91 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
-from pathlib import Path
+
+from baselines.cli.common import choices_text, fail
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from baselines.policy_loading import POLICY_KINDS
+    from planners.robot import ROBOT_URDFS
+    from surface_finish_env.env import RENDER_CAMERAS
+    from surface_finish_env.scenarios import SCENARIOS
+
     p = subparsers.add_parser("evaluate", help="score a policy on a scenario")
     p.add_argument("--policy", default="reference",
-                   help="reference | paper-two-angle (no tool-axis hold) | naive | residual:DIR "
-                        "(a trained residual agent)")
-    p.add_argument("--scenario", default="nominal",
-                   help="nominal | registration | recontact | randomized")
-    p.add_argument("--robot", default="ur10", choices=["ur10", "ur5"])
-    p.add_argument("--episodes", type=int, default=3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", default=None, help="write the averaged metrics to this file")
+                   help=f"{choices_text(POLICY_KINDS)} (default: reference; paper-two-angle: the "
+                        "reference without the tool-axis hold; residual:DIR: a trained agent)")
+    p.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS),
+                   help="default: nominal")
+    p.add_argument("--robot", default=None, choices=sorted(ROBOT_URDFS),
+                   help="default: the saved agent's for residual:DIR, else ur10 (a robot that "
+                        "contradicts a saved agent is refused)")
+    p.add_argument("--episodes", type=int, default=3,
+                   help="episodes, run on seeds SEED ... SEED+N-1 (default: 3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default: 0)")
+    p.add_argument("--json", default=None,
+                   help="write the averaged metrics here (strict JSON: a metric with no "
+                        "defined value is null, with the reason under null_reasons)")
     p.add_argument("--plots", default=None, help="write figures of the first episode here")
-    p.add_argument("--video", default=None, help="write a GIF of the first episode")
+    p.add_argument("--video", default=None,
+                   help="write the first episode as a video: FILE.mp4 or FILE.gif")
+    p.add_argument("--camera", default="overview", choices=RENDER_CAMERAS,
+                   help="camera of the video (default: overview, the arm and the part)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.evaluation import evaluate_episodes
-    from baselines.plots import save_gif, save_plots
-    from baselines.policy_loading import PolicyLoadError, load_policy
+    from baselines.agent_files import PolicyLoadError
+    from baselines.files import OutputPathError, check_output_dir, check_output_path
+    from baselines.video import (
+        VIDEO_FPS,
+        RenderingUnavailableError,
+        check_video_path,
+        ensure_headless_gl,
+    )
 
-    if args.episodes < 1:
-        print("surface-finish evaluate: --episodes must be >= 1", file=sys.stderr)
-        return 2
     try:
-        env, policy, action_hook = load_policy(
+        if args.episodes < 1:
+            raise ValueError("--episodes must be >= 1")
+        if args.json:
+            check_output_path(args.json, (".json",), what="--json")
+        if args.plots:
+            check_output_dir(args.plots, what="--plots")
+        if args.video:
+            check_video_path(args.video)
+            ensure_headless_gl()
+        from baselines.policy_loading import load_policy
+
+        env, policy = load_policy(
             args.policy, args.scenario, robot=args.robot,
-            render_mode="rgb_array" if args.video else None)
-    except (PolicyLoadError, ValueError) as exc:
-        print(f"surface-finish evaluate: {exc}", file=sys.stderr)
-        return 2
-    every = max(1, round(1.0 / (env.dt * 25))) if args.video else 0  # 25 frames/s
+            render_mode="rgb_array" if args.video else None, camera_name=args.camera)
+    except (PolicyLoadError, OutputPathError, RenderingUnavailableError, ValueError) as exc:
+        return fail("evaluate", exc)
+    return _evaluate(args, env, policy, VIDEO_FPS)
+
+
+def _evaluate(args: argparse.Namespace, env, policy, fps: float) -> int:
+    from baselines.evaluation import evaluate_episodes
+    from baselines.files import write_json
+    from baselines.metrics import null_reasons
+    from baselines.plots import save_plots
+    from baselines.video import save_video
+
+    every = max(1, round(1.0 / (env.dt * fps))) if args.video else 0
     result = evaluate_episodes(env, policy, args.episodes, args.seed,
-                             progress=not args.no_progress, record_frames_every=every,
-                             action_hook=action_hook)
-    print_metrics(result.metrics, title=f"{args.policy} on {args.scenario}")
+                               progress=not args.no_progress, record_frames_every=every)
+    print_metrics(result.metrics, title=f"{args.policy} on {args.scenario} ({env.robot.name}, "
+                                        f"seeds {args.seed}-{args.seed + args.episodes - 1})")
     if args.json:
-        Path(args.json).write_text(json.dumps(result.metrics, indent=2) + "\n")
+        reasons = null_reasons(result.metrics)
+        write_json(args.json, {**result.metrics, **({"null_reasons": reasons} if reasons else {})})
+        print(f"  wrote {args.json}")
     if args.plots:
         for f in save_plots(result, env.task.path, args.plots, title=args.scenario):
             print(f"  wrote {f}")
     if args.video:
-        print(f"  wrote {save_gif(result.frames, args.video, fps=25)}")
+        print(f"  wrote {save_video(result.frames, args.video, fps)}")
     env.close()
     return 0
 

@@ -1,47 +1,63 @@
-"""``surface-finish train``: a residual RL agent (SB3) on top of the reference controller."""
+"""``surface-finish train``: a residual RL agent (SB3) on top of the reference controller.
+
+Defaults are those of ``TrainingSettings`` and ``ResidualSettings`` (read from them): the
+command with no options trains the README's agent.
+"""
 
 from __future__ import annotations
 
 import argparse
-import sys
+
+from baselines.cli.common import add_field_argument, choices_text, fail
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from baselines.algorithms import ALGORITHMS
+    from baselines.residual import BASE_POLICIES, ResidualSettings
+    from baselines.training import TrainingSettings
+    from planners.robot import ROBOT_URDFS
+    from surface_finish_env.scenarios import SCENARIOS
+
     p = subparsers.add_parser(
-        "train", help="train a residual RL agent on top of a model-based controller")
-    p.add_argument("--algo", default="sac", help="sac | td3 | ppo (default sac)")
-    p.add_argument("--scenario", default="randomized",
-                   help="nominal | registration | recontact | randomized (default)")
-    p.add_argument("--timesteps", type=int, default=200_000, help="env steps (default 200k)")
-    p.add_argument("--n-envs", type=int, default=1,
-                   help="parallel envs; > 1 runs them in subprocesses (default 1)")
-    p.add_argument("--seed", type=int, default=0)
+        "train", help="train a residual RL agent on top of a model-based controller",
+        description=__doc__)
+    t, r = TrainingSettings, ResidualSettings
+    add_field_argument(p, "--algo", t, "algo", choices_text(ALGORITHMS), choices=ALGORITHMS)
+    add_field_argument(p, "--scenario", t, "scenario", "training scenario",
+                       choices=sorted(SCENARIOS))
+    add_field_argument(p, "--timesteps", t, "timesteps", "env steps", type=int)
+    add_field_argument(p, "--n-envs", t, "n_envs", "parallel envs; > 1 runs them in "
+                       "subprocesses", type=int)
+    add_field_argument(p, "--seed", t, "seed", "seed of the model and the training envs",
+                       type=int)
+    add_field_argument(p, "--robot", t, "robot", "robot", choices=sorted(ROBOT_URDFS))
+    add_field_argument(p, "--base", r, "base", "base controller", choices=BASE_POLICIES)
+    add_field_argument(p, "--force-scale", r, "force_scale_N",
+                       "force setpoint offset at full residual [N]", type=float)
+    add_field_argument(p, "--force-offset-time-constant", r, "force_offset_time_constant_s",
+                       "low-pass of the force offset towards the agent's target [s]",
+                       type=float)
+    add_field_argument(p, "--linear-scale", r, "linear_scale_mps",
+                       "tool-frame linear velocity at full residual [m/s] (0: off)", type=float)
+    add_field_argument(p, "--angular-scale", r, "angular_scale_rad_s",
+                       "tool-frame angular velocity at full residual [rad/s] (0: off)",
+                       type=float)
+    add_field_argument(p, "--force-reward-scale", r, "force_reward_scale",
+                       "reward shaping: the env's force term times this (1: the env reward)",
+                       type=float)
+    add_field_argument(p, "--gamma", t, "gamma", "discount factor", type=float)
+    add_field_argument(p, "--learning-starts", t, "learning_starts",
+                       "off-policy: random steps before learning", type=int)
+    add_field_argument(p, "--eval-every", t, "eval_every_steps",
+                       "env steps between periodic evaluations", type=int)
+    add_field_argument(p, "--eval-episodes", t, "eval_episodes",
+                       "episodes per periodic evaluation (best/ is chosen on them)", type=int)
+    add_field_argument(p, "--checkpoint-every", t, "checkpoint_every_steps",
+                       "env steps between checkpoints", type=int)
     p.add_argument("--out", required=True, help="directory for the model, logs and plots")
-    p.add_argument("--robot", default="ur10", choices=["ur10", "ur5"])
-    p.add_argument("--base", default="reference", help="base controller: reference | naive")
-    p.add_argument("--force-scale", type=float, default=2.0,
-                   help="force setpoint correction at full residual [N] (default 2)")
-    p.add_argument("--force-offset-time-constant", type=float, default=0.3,
-                   help="low-pass of the force offset towards the agent's target [s] "
-                        "(default 0.3)")
-    p.add_argument("--linear-scale", type=float, default=0.0,
-                   help="tool-frame linear velocity at full residual [m/s] (default 0: "
-                        "force-only residual, the best in the benchmark; e.g. 0.005)")
-    p.add_argument("--angular-scale", type=float, default=0.0,
-                   help="tool-frame angular velocity at full residual [rad/s] (default 0; "
-                        "e.g. 0.05)")
-    p.add_argument("--force-reward-scale", type=float, default=25.0,
-                   help="reward shaping: multiply the env's force term (default 25, as in "
-                        "benchmarks/bench_residual.py: at weight 1 a 1 N error costs 0.01 per "
-                        "step and drowns in the path term; 1: the env reward exactly)")
-    p.add_argument("--gamma", type=float, default=0.99, help="discount factor (default 0.99)")
-    p.add_argument("--learning-starts", type=int, default=5_000,
-                   help="off-policy: random steps before learning (default 5000)")
-    p.add_argument("--eval-every", type=int, default=10_000, help="env steps between evals")
-    p.add_argument("--eval-episodes", type=int, default=10,
-                   help="episodes per periodic evaluation (default 10; best/ is chosen on them)")
-    p.add_argument("--checkpoint-every", type=int, default=50_000,
-                   help="env steps between checkpoints")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier run in --out (its model, logs, checkpoints and "
+                        "best/ are removed first; without it an existing run is refused)")
     p.add_argument("--tensorboard", action="store_true",
                    help="also log to DIR/tensorboard (needs the tensorboard package)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -49,29 +65,30 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from baselines.files import OutputPathError
     from baselines.residual import ResidualSettings
-    from baselines.training import TrainingSettings, train
+    from baselines.training import TrainingSettings, prepare_output_dir, train
 
     try:
         settings = TrainingSettings(
             algo=args.algo, scenario=args.scenario, timesteps=args.timesteps,
             n_envs=args.n_envs, seed=args.seed, robot=args.robot,
             gamma=args.gamma, learning_starts=args.learning_starts,
-            eval_every_steps=args.eval_every,
-            eval_episodes=args.eval_episodes, checkpoint_every_steps=args.checkpoint_every,
+            eval_every_steps=args.eval_every_steps, eval_episodes=args.eval_episodes,
+            checkpoint_every_steps=args.checkpoint_every_steps,
             tensorboard=args.tensorboard, progress_bar=not args.no_progress)
-        residual = ResidualSettings(base=args.base, force_scale_N=args.force_scale,
-                                    force_offset_time_constant_s=args.force_offset_time_constant,
-                                    linear_scale_mps=args.linear_scale,
-                                    angular_scale_rad_s=args.angular_scale,
-                                    force_reward_scale=args.force_reward_scale)
+        residual = ResidualSettings(
+            base=args.base, force_scale_N=args.force_scale_N,
+            force_offset_time_constant_s=args.force_offset_time_constant_s,
+            linear_scale_mps=args.linear_scale_mps, angular_scale_rad_s=args.angular_scale_rad_s,
+            force_reward_scale=args.force_reward_scale)
         if settings.tensorboard:
             from baselines.training import check_tensorboard
 
             check_tensorboard()
-    except ValueError as exc:
-        print(f"surface-finish train: {exc}", file=sys.stderr)
-        return 2
+        prepare_output_dir(args.out, overwrite=args.overwrite)
+    except (ValueError, OutputPathError) as exc:
+        return fail("train", exc)
     result = train(settings, residual, args.out)
     last = result.evaluations[-1]
     base = result.base_metrics[residual.base]

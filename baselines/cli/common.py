@@ -1,0 +1,45 @@
+"""What the subcommands share: one-line errors with exit status 2, defaults read from the
+dataclasses that own them, and the choices the constants list."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import MISSING, fields
+from typing import Any
+
+EXIT_BAD_INPUT = 2
+"""Exit status for bad input or a failed solve (the message names the cause)."""
+
+
+def fail(command: str, error: BaseException | str) -> int:
+    """Print ``surface-finish COMMAND: message`` on one line to stderr; return 2."""
+    message = str(error).strip().replace("\n", " ")
+    print(f"surface-finish {command}: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def field_default(cls: type, name: str) -> Any:
+    """The default of dataclass field ``name`` of ``cls`` (its one home)."""
+    for f in fields(cls):
+        if f.name == name:
+            if f.default is not MISSING:
+                return f.default
+            if f.default_factory is not MISSING:
+                return f.default_factory()
+            raise ValueError(f"{cls.__name__}.{name} has no default")
+    raise ValueError(f"{cls.__name__} has no field {name!r}")
+
+
+def add_field_argument(parser: argparse.ArgumentParser, flag: str, cls: type, name: str,
+                       help: str, **kwargs: Any) -> None:
+    """``parser.add_argument(flag, ...)`` with the default of ``cls.name`` and
+    "(default: ...)" appended to ``help``."""
+    default = field_default(cls, name)
+    parser.add_argument(flag, default=default, dest=name,
+                        help=f"{help} (default: {default})", **kwargs)
+
+
+def choices_text(values: Any) -> str:
+    """``a | b | c`` for help strings."""
+    return " | ".join(str(v) for v in values)

@@ -1,0 +1,346 @@
+"""The env's settings, in a few validated groups, each field with its unit and meaning.
+
+``EnvConfig`` holds one frozen dataclass per concern: the robot, part and task (``SetupConfig``), the
+force sensor (``SensingConfig``), the world's deviations from the plan drawn per episode
+(``RandomizationConfig``), the reward (``RewardConfig``), the episode end
+(``TerminationConfig``), and the physics of the pad contact and the tool
+(``surface_finish_env.mjcf.ContactParameters``, ``planners.robot.ToolSpec``). Every field
+name is unique across the groups, so a flat keyword (``gymnasium.make(...,
+force_noise_std_N=0.2)``) names exactly one field: ``EnvConfig.with_overrides``. The defaults
+live here only; the env's docstring table, the README and the scenarios read them from here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planners.parts import DEFAULT_PART, Workpiece
+from planners.robot import ROBOT_URDFS, ToolSpec
+from surface_finish_env.mjcf import ContactParameters
+
+TASKS = ("planned", "planned-trajectory", "spline")
+"""Named tasks: the shipped plan's path at the optimizer's v_d (``planned``), the same plan's
+second geometry (``planned-trajectory``, see ``surface_finish_env.planned_task``), the waypoint
+curve at ``path_speed_mps`` without planning (``spline``)."""
+
+
+def setting(default: Any, doc: str) -> Any:
+    """A dataclass field with its default and a one-line description (unit in brackets)."""
+    if isinstance(default, (list, dict)):
+        raise TypeError("mutable defaults are not allowed")
+    return field(default=default, metadata={"doc": doc})
+
+
+def _positive(owner: object, *names: str) -> None:
+    for name in names:
+        value = getattr(owner, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+
+
+def _nonnegative(owner: object, *names: str) -> None:
+    for name in names:
+        value = getattr(owner, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+
+
+def per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
+    """A bound given as one number for all three axes or one per axis, as (3,) >= 0."""
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a number or one per axis, got {value!r}") from exc
+    if not (np.all(np.isfinite(arr)) and np.all(arr >= 0.0)):
+        raise ValueError(f"{name} must be >= 0 (a number or one per axis), got {value!r}")
+    return arr
+
+
+def bias_range(value: float | tuple[float, float]) -> tuple[float, float]:
+    """``force_bias_N`` as (low, high): b means [-b, b]."""
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.array([-abs(arr[0]), abs(arr[0])])
+    if arr.size != 2 or not np.all(np.isfinite(arr)) or arr[0] > arr[1]:
+        raise ValueError(f"force_bias_N must be b >= 0 or (low, high), got {value!r}")
+    return float(arr[0]), float(arr[1])
+
+
+@dataclass(frozen=True)
+class SetupConfig:
+    """What to do, on which part, with which robot, at which rates."""
+
+    robot: str = setting("ur10", "robot: one of planners.robot.ROBOT_URDFS")
+    workpiece: str | Path | Workpiece = setting(
+        DEFAULT_PART, "the part: a built-in name, a mesh/scan/height-grid file, or a Workpiece")
+    placement: tuple[float, ...] | None = setting(
+        None, "part frame in the robot base frame: (x, y, z) [m] or (x, y, z, rx, ry, rz) "
+              "[m, rad]; None: the robot's default placement")
+    units: str = setting("m", "length unit of a part file: m or mm")
+    approach: tuple[float, float, float] = setting(
+        (0.0, 0.0, 1.0), "approach direction in the part frame (the finishing side faces it)")
+    task: Any = setting("planned", "the path: one of TASKS, a saved plan (.npz) or a "
+                                   "FinishingTask")
+    path_speed_mps: float = setting(0.1, "tool speed of the 'spline' task [m/s]")
+    force_target_N: float = setting(10.0, "normal force to hold, f_d [N]")
+    control_rate_hz: float = setting(125.0, "control rate (a UR CB3 controller) [Hz]")
+    physics_timestep_s: float = setting(
+        0.001, "physics timestep [s]; the control period must be a whole multiple")
+
+    def __post_init__(self) -> None:
+        if self.robot not in ROBOT_URDFS:
+            raise ValueError(f"unknown robot {self.robot!r}; valid robots: {sorted(ROBOT_URDFS)}")
+        if self.units not in ("m", "mm"):
+            raise ValueError(f"units must be 'm' or 'mm', got {self.units!r}")
+        if isinstance(self.task, str) and self.task not in TASKS \
+                and not self.task.endswith(".npz"):
+            raise ValueError(f"unknown task {self.task!r}; valid tasks: {list(TASKS)}, a saved "
+                             "plan (.npz) or a FinishingTask")
+        _positive(self, "path_speed_mps", "force_target_N", "control_rate_hz",
+                  "physics_timestep_s")
+        if self.frame_skip < 1 or abs(self.frame_skip * self.physics_timestep_s
+                                      * self.control_rate_hz - 1.0) > 1e-9:
+            raise ValueError(f"control period 1/{self.control_rate_hz} Hz must be a whole "
+                             f"multiple of the physics timestep {self.physics_timestep_s} s")
+
+    @property
+    def frame_skip(self) -> int:
+        """Physics steps per control step."""
+        return int(round(1.0 / (self.control_rate_hz * self.physics_timestep_s)))
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """The flange F/T sensor as the robot reads it (the env's metrics use the true force)."""
+
+    force_noise_std_N: float = setting(0.0, "white noise on the sensor, per physics step [N]")
+    force_bias_N: float | tuple[float, float] = setting(
+        0.0, "sensor bias drawn per episode in [-b, b] or [low, high] [N]")
+    force_sensor_lag_s: float = setting(0.0, "first-order lag of the sensor signal [s]")
+    force_filter_hz: float = setting(
+        70.0, "2nd-order Butterworth low-pass of the reading (the paper's 70 Hz) [Hz]")
+
+    def __post_init__(self) -> None:
+        _nonnegative(self, "force_noise_std_N", "force_sensor_lag_s")
+        _positive(self, "force_filter_hz")
+        bias_range(self.force_bias_N)
+
+
+@dataclass(frozen=True)
+class RandomizationConfig:
+    """Deviations of the world from the plan, drawn from ``env.np_random`` at reset."""
+
+    start_offset_m: float = setting(0.0, "lift of the start pose along the surface normal [m]")
+    registration_translation_m: float | tuple[float, float, float] = setting(
+        0.0, "part shift drawn uniformly in [-r, r] per axis (world) [m]")
+    registration_rotation_rad: float | tuple[float, float, float] = setting(
+        0.0, "part rotation drawn uniformly in [-r, r] per axis (x-y-z angles) [rad]")
+    pad_stiffness_range_N_per_m: tuple[float, float] | None = setting(
+        None, "pad stiffness drawn per episode in [low, high] [N/m]; None: the tool's")
+    lift_off_at_progress: float | None = setting(
+        None, "disturbance: lift the tool off the part once progress passes this [-]")
+    lift_off_height_m: float = setting(0.01, "how far the disturbance lifts the tool [m]")
+    lift_off_duration_s: float = setting(0.2, "over this time [s]")
+
+    def __post_init__(self) -> None:
+        _nonnegative(self, "start_offset_m")
+        _positive(self, "lift_off_height_m", "lift_off_duration_s")
+        per_axis("registration_translation_m", self.registration_translation_m)
+        per_axis("registration_rotation_rad", self.registration_rotation_rad)
+        if self.pad_stiffness_range_N_per_m is not None:
+            lo, hi = (float(v) for v in self.pad_stiffness_range_N_per_m)
+            if not (0.0 < lo <= hi and math.isfinite(hi)):
+                raise ValueError("pad_stiffness_range_N_per_m must be (low, high) with "
+                                 f"0 < low <= high, got {self.pad_stiffness_range_N_per_m}")
+        if self.lift_off_at_progress is not None and not 0.0 < self.lift_off_at_progress < 1.0:
+            raise ValueError(
+                f"lift_off_at_progress must lie in (0, 1), got {self.lift_off_at_progress}")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """``reward = Σ -weight · min(x², 10)`` over the terms, x a normalized error."""
+
+    force_weight: float = setting(1.0, "weight of ((f - f_d) / f_d)², f the true force "
+                                       "through the 70 Hz filter [-]")
+    path_weight: float = setting(1.0, "weight of (path error / path_error_scale_m)² [-]")
+    speed_weight: float = setting(0.5, "weight of ((path speed - v_d) / v_d)² [-]")
+    alignment_weight: float = setting(
+        0.5, "weight of (tool-axis angle to the normal / alignment_scale_rad)² [-]")
+    smoothness_weight: float = setting(0.1, "weight of |action - previous action|² [-]")
+    path_error_scale_m: float = setting(0.002, "path error of a unit penalty [m]")
+    alignment_scale_rad: float = setting(0.05, "tool-axis angle of a unit penalty [rad]")
+
+    def __post_init__(self) -> None:
+        _nonnegative(self, "force_weight", "path_weight", "speed_weight", "alignment_weight",
+                     "smoothness_weight")
+        _positive(self, "path_error_scale_m", "alignment_scale_rad")
+
+    @property
+    def weights(self) -> dict[str, float]:
+        """Weight of each reward term, by term name."""
+        return {"force": self.force_weight, "path": self.path_weight,
+                "speed": self.speed_weight, "alignment": self.alignment_weight,
+                "smoothness": self.smoothness_weight}
+
+
+@dataclass(frozen=True)
+class TerminationConfig:
+    """When an episode ends, and what counts as a completed path."""
+
+    max_force_N: float = setting(50.0, "contact force that ends the episode [N]")
+    max_off_contact_s: float = setting(5.0, "time off the part that ends the episode [s]")
+    max_path_error_m: float = setting(
+        0.025, "pad-tip distance from the path that ends it as 'left_path' [m]")
+    completion_path_error_m: float = setting(
+        0.01, "path error under which a stretch of path counts as finished [m]")
+    completion_contact_fraction: float = setting(
+        0.8, "share of the path's length to be finished (in contact, on the path) for "
+             "'path_completed' [-]")
+    landing_debounce_s: float = setting(
+        0.02, "a touch-down counts as a landing after this long off the part [s]")
+    time_limit_s: float | None = setting(
+        None, "truncation [s]; None: 1.5 x the path duration + 10 s")
+
+    def __post_init__(self) -> None:
+        _positive(self, "max_force_N", "max_off_contact_s", "max_path_error_m",
+                  "completion_path_error_m")
+        _nonnegative(self, "landing_debounce_s")
+        if self.time_limit_s is not None:
+            _positive(self, "time_limit_s")
+        if not 0.0 < self.completion_contact_fraction <= 1.0:
+            raise ValueError("completion_contact_fraction must lie in (0, 1], got "
+                             f"{self.completion_contact_fraction!r}")
+        if self.completion_path_error_m > self.max_path_error_m:
+            raise ValueError(f"completion_path_error_m {self.completion_path_error_m} m must not "
+                             f"exceed max_path_error_m {self.max_path_error_m} m")
+
+
+GROUPS: dict[str, type] = {
+    "setup": SetupConfig,
+    "sensing": SensingConfig,
+    "randomization": RandomizationConfig,
+    "reward": RewardConfig,
+    "termination": TerminationConfig,
+    "contact": ContactParameters,
+    "tool": ToolSpec,
+}
+"""The groups of ``EnvConfig``, by attribute name."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Every setting of ``SurfaceFinishEnv``, by group (module docstring)."""
+
+    setup: SetupConfig = field(default_factory=SetupConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    termination: TerminationConfig = field(default_factory=TerminationConfig)
+    contact: ContactParameters = field(default_factory=ContactParameters)
+    tool: ToolSpec = field(default_factory=ToolSpec)
+
+    def __post_init__(self) -> None:
+        for name, cls in GROUPS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise TypeError(f"EnvConfig.{name} must be a {cls.__name__}, "
+                                f"got {type(getattr(self, name)).__name__}")
+        if self.setup.force_target_N >= self.termination.max_force_N:
+            raise ValueError(f"force_target_N {self.setup.force_target_N} N must be below "
+                             f"max_force_N {self.termination.max_force_N} N (the episode would "
+                             "end at the target)")
+
+    def with_overrides(self, **overrides: Any) -> EnvConfig:
+        """A copy with flat field overrides (``force_noise_std_N=0.2``) and/or whole groups
+        (``sensing=SensingConfig(...)`` or a dict of that group's fields); ``ValueError``
+        naming the valid keys for an unknown one."""
+        groups = {name: getattr(self, name) for name in GROUPS}
+        flat: dict[str, dict[str, Any]] = {name: {} for name in GROUPS}
+        owner = field_owners()
+        for key, value in overrides.items():
+            if key in GROUPS:
+                groups[key] = _group(key, value)
+            elif key in owner:
+                flat[owner[key]][key] = value
+            else:
+                raise ValueError(f"unknown env option {key!r}; valid options: groups "
+                                 f"{sorted(GROUPS)} or fields {sorted(owner)}")
+        return EnvConfig(**{name: replace(groups[name], **flat[name]) if flat[name]
+                            else groups[name] for name in GROUPS})
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Plain, JSON-able values by group (``from_dict`` reads them back); ``ValueError``
+        if a field holds an object with no plain form (a ``Workpiece``, a ``FinishingTask``)."""
+        out = {}
+        for name in GROUPS:
+            values = {}
+            for f in fields(getattr(self, name)):
+                values[f.name] = _plain(getattr(getattr(self, name), f.name), f.name)
+            out[name] = values
+        return out
+
+    @classmethod
+    def from_dict(cls, groups: dict[str, dict[str, Any]]) -> EnvConfig:
+        """The inverse of ``to_dict`` (missing groups and fields take their defaults)."""
+        unknown = set(groups) - set(GROUPS)
+        if unknown:
+            raise ValueError(f"unknown config groups {sorted(unknown)}; valid: {sorted(GROUPS)}")
+        return cls(**{name: _group(name, values) for name, values in groups.items()})
+
+
+def _group(name: str, value: Any) -> Any:
+    cls = GROUPS[name]
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, dict):
+        valid = {f.name for f in fields(cls)}
+        bad = set(value) - valid
+        if bad:
+            raise ValueError(f"unknown {name} options {sorted(bad)}; valid: {sorted(valid)}")
+        return cls(**{k: _tupled(v) for k, v in value.items()})
+    raise TypeError(f"{name} must be a {cls.__name__} or a dict of its fields, "
+                    f"got {type(value).__name__}")
+
+
+def _tupled(value: Any) -> Any:
+    """JSON lists back to the tuples the dataclasses hold."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _plain(value: Any, name: str) -> Any:
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [float(v) for v in np.asarray(value, dtype=float).ravel()]
+    raise ValueError(f"{name} = {type(value).__name__} has no plain form to save; give a "
+                     "file or built-in name instead")
+
+
+def field_owners() -> dict[str, str]:
+    """Group name of every field name."""
+    owner: dict[str, str] = {}
+    for name, cls in GROUPS.items():
+        for f in fields(cls):
+            if f.name in owner:  # pragma: no cover - a programming error, caught by the tests
+                raise RuntimeError(f"field {f.name} is in both {owner[f.name]} and {name}")
+            owner[f.name] = name
+    return owner
+
+
+def defaults_table() -> str:
+    """A Markdown table of every field: group, name, default, description."""
+    rows = ["| Group | Parameter | Default | Description |", "|---|---|---|---|"]
+    for name, cls in GROUPS.items():
+        for f in fields(cls):
+            default = f.default if f.default is not MISSING else "(required)"
+            doc = f.metadata.get("doc", "")
+            rows.append(f"| {name} | `{f.name}` | `{default!r}` | {doc} |")
+    return "\n".join(rows)
+
