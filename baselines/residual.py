@@ -5,7 +5,7 @@ The agent does not command the robot directly: it corrects the base controller's
 
 ## Residual action
 ``Box(-1, 1, (7,), float32)``, ``RESIDUAL_ACTION_LAYOUT``, each entry times its scale of
-``ResidualSettings``:
+``ResidualSettings``, a scale of 0 switching a channel off:
 
 - ``force_offset``: a_0 · ``force_scale_N`` [N] is the target of Δf, the offset added to the
   force setpoint; Δf follows it through a first-order low-pass of ``force_offset_time_constant_s``
@@ -14,20 +14,28 @@ The agent does not command the robot directly: it corrects the base controller's
   base controller gets from the observation, so the controller presses until reading = f_d + Δf
   (its integrator holds the new setpoint). It acts from the next control step on (the base
   command of this step has been computed when the agent acts: it is part of the agent's
-  observation). Contact detection keeps the raw reading (reading > 1 N).
-- ``tool_twist``: a_1:4 · ``linear_scale_mps`` [m/s] and a_4:7 · ``angular_scale_rad_s``
-  [rad/s], a twist ΔV = [v; ω] in the TCP (tool) frame, mapped to joint velocities through the
-  tool Jacobian at the observed q: Δq̇ = J_t(q)⁻¹ ΔV (damped near singularities as the
-  controller does), added to the base command. A scale of 0 switches a channel off.
+  observation). Contact detection keeps the (tared) reading (> 1 N).
+- ``tool_linear_velocity``, ``tool_angular_velocity``: a twist ΔV = [v; ω] in the TCP (tool)
+  frame, v_z = a_3 · ``normal_scale_mps`` along the tool axis (a faster normal loop than the
+  base's where the contact is softer or stiffer than it is tuned for), v_x, v_y =
+  a_1:3 · ``linear_scale_mps`` across it and ω = a_4:7 · ``angular_scale_rad_s``, through a
+  first-order low-pass of ``twist_time_constant_s`` (smooth motion), mapped to joint
+  velocities through the tool Jacobian at the observed q: Δq̇ = J_t(q)⁻¹ ΔV (damped near
+  singularities as the controller does), added to the base command.
 
 The env action is ``clip(base_action + Δq̇ / velocity_limits, -1, 1)``. A zero residual is the
-base controller exactly.
+base controller exactly (tested bitwise). While the base tares its sensor (the first 0.1 s of a
+task that starts off the part) the residual is ignored: the tool holds still.
 
 ## Agent observation
-``Box(-inf, inf, (35,), float32)``, ``AGENT_OBSERVATION_LAYOUT``: the env observation (28,
-``OBSERVATION_LAYOUT``), the base controller's normalized joint-velocity command for this step
-(6), and the force offset Δf it was computed with (the filter's state), divided by
-``force_scale_N`` (1; 0 when off).
+``Box(-inf, inf, (45,), float32)``, ``AGENT_OBSERVATION_LAYOUT``: the env observation (28,
+``OBSERVATION_LAYOUT``; its force is the raw sensor reading), the base controller's normalized
+joint-velocity command for this step (6), the force offset Δf (/ ``force_scale_N``) and the
+normal velocity of the twist (/ ``normal_scale_mps``) it was computed with (the filters'
+states), the last ``FORCE_ERROR_HISTORY`` tared force errors (reading - sensor zero - f_d [N],
+newest first) and the path's curvature at the reference |P̄''| / v_d² [1/m]. With these a
+model-free correction can see how the contact responds to the base's command this episode
+(stiffness, lag) and where the path bends.
 
 ## Reward
 The env's reward plus two documented shaping terms: ``reward_force_shaping =
@@ -67,14 +75,25 @@ RESIDUAL_ACTION_LAYOUT = (("force_offset", 1), ("tool_linear_velocity", 3),
                           ("tool_angular_velocity", 3))
 """Names and sizes of the residual action's blocks, in order."""
 RESIDUAL_ACTION_SIZE = sum(size for _, size in RESIDUAL_ACTION_LAYOUT)
+FORCE_ERROR_HISTORY = 8
+"""Steps of (tared) force error the agent sees, newest first: 64 ms at 125 Hz, a few force-loop
+time constants of the stiffest pad."""
 AGENT_OBSERVATION_LAYOUT = (("env_observation", OBSERVATION_SIZE), ("base_action", ACTION_SIZE),
-                            ("force_offset", 1))
+                            ("force_offset", 1), ("normal_velocity_residual", 1),
+                            ("force_error_history", FORCE_ERROR_HISTORY),
+                            ("path_curvature", 1))
 """Names and sizes of the agent observation's blocks, in order."""
+AGENT_OBSERVATION_SLICES: dict[str, slice] = {}
+for _name, _size in AGENT_OBSERVATION_LAYOUT:
+    _start = sum(s.stop - s.start for s in AGENT_OBSERVATION_SLICES.values())
+    AGENT_OBSERVATION_SLICES[_name] = slice(_start, _start + _size)
 AGENT_OBSERVATION_SIZE = sum(size for _, size in AGENT_OBSERVATION_LAYOUT)
+del _name, _size, _start
 RESIDUAL_REWARD_TERMS = (*REWARD_TERMS, "force_shaping", "residual")
 
 _Q = OBSERVATION_SLICES["joint_position_rad"]
 _FORCE = OBSERVATION_SLICES["normal_force_N"]
+_PROGRESS = OBSERVATION_SLICES["progress"]
 
 
 @dataclass(frozen=True)
@@ -89,8 +108,10 @@ class ResidualSettings:
     # -28 % force RMSE at 0.1 s and gamma 0.98, -32 % at 0.5 s and 0.98, -44 % at 0.3 s, 0.99)
     force_offset_time_constant_s: float = field(default=0.3, metadata={
         "doc": "low-pass of the force offset towards the agent's target [s]"})
+    normal_scale_mps: float = field(default=0.0, metadata={
+        "doc": "velocity along the tool axis at full residual [m/s] (0: off; e.g. 0.01)"})
     linear_scale_mps: float = field(default=0.0, metadata={
-        "doc": "tool-frame linear velocity at full residual [m/s] (0: off; e.g. 0.005)"})
+        "doc": "tool-frame velocity across the tool axis at full residual [m/s] (0: off)"})
     angular_scale_rad_s: float = field(default=0.0, metadata={
         "doc": "tool-frame angular velocity at full residual [rad/s] (0: off; e.g. 0.05)"})
     # with the env's default weights a 1 N force error costs 0.01 per step while the
@@ -99,20 +120,25 @@ class ResidualSettings:
         "doc": "reward shaping: the env's force term times this (1: the env reward)"})
     residual_penalty: float = field(default=0.0, metadata={
         "doc": "weight of -|a|^2 in the reward (0: none)"})
+    twist_time_constant_s: float = field(default=0.02, metadata={
+        "doc": "low-pass of the tool twist towards the agent's target [s] (smooth motion)"})
 
     def __post_init__(self) -> None:
         if self.base not in BASE_POLICIES:
             raise ValueError(f"unknown base policy {self.base!r}; valid: {list(BASE_POLICIES)}")
-        for name in ("force_scale_N", "force_offset_time_constant_s", "linear_scale_mps",
-                     "angular_scale_rad_s", "force_reward_scale", "residual_penalty"):
+        for name in ("force_scale_N", "force_offset_time_constant_s", "normal_scale_mps",
+                     "linear_scale_mps", "angular_scale_rad_s", "force_reward_scale",
+                     "residual_penalty", "twist_time_constant_s"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value}")
 
     @property
     def twist_scale(self) -> np.ndarray:
-        """Per-component scale of the tool twist [v; ω] (6,) [m/s, rad/s]."""
-        return np.repeat([self.linear_scale_mps, self.angular_scale_rad_s], 3)
+        """Per-component scale of the tool twist [v; ω] (6,) [m/s, rad/s], tool frame: v_x, v_y
+        across the tool axis, v_z along it."""
+        lin, ang = self.linear_scale_mps, self.angular_scale_rad_s
+        return np.array([lin, lin, self.normal_scale_mps, ang, ang, ang])
 
 
 def make_base_policy(env: SurfaceFinishEnv, base: str):
@@ -134,38 +160,53 @@ class ResidualComposer:
     def __init__(self, env: SurfaceFinishEnv, settings: ResidualSettings) -> None:
         self.settings = settings
         self.robot = env.robot
+        self.path = env.task.path
+        self.force_target_N = env.force_target_N
         self.base = make_base_policy(env, settings.base)
         self._data = env.robot.new_data()
         self._limits = np.asarray(env.robot.velocity_limits, dtype=float)
-        tau = settings.force_offset_time_constant_s
-        self._offset_alpha = 1.0 if tau == 0.0 else 1.0 - float(np.exp(-env.dt / tau))
+        self._offset_alpha = _low_pass_alpha(env.dt, settings.force_offset_time_constant_s)
+        self._twist_alpha = _low_pass_alpha(env.dt, settings.twist_time_constant_s)
         gains = ControllerGains()
         self._sigma_threshold, self._damping_max = gains.sigma_threshold, gains.damping_max
-        self._q = np.zeros(6)
-        self.base_action = np.zeros(6, dtype=np.float32)
+        self._q = np.zeros(ACTION_SIZE)
+        self.base_action = np.zeros(ACTION_SIZE, dtype=np.float32)
         self.force_offset_N = 0.0
+        self.twist_tool = np.zeros(6)
+        self._errors = np.zeros(FORCE_ERROR_HISTORY)
 
     def start(self, observation: np.ndarray) -> np.ndarray:
-        """New episode at ``observation`` (env obs): reset the base, zero Δf; agent obs."""
+        """New episode at ``observation`` (env obs): reset the base, zero the residual's state;
+        agent obs."""
         self.force_offset_N = 0.0
+        self.twist_tool = np.zeros(6)
+        self._errors = np.zeros(FORCE_ERROR_HISTORY)
         return self._observe(observation, episode_start=True)
 
     def advance(self, observation: np.ndarray) -> np.ndarray:
         """Next step at ``observation``: the base command with the current Δf; agent obs."""
         return self._observe(observation, episode_start=False)
 
+    @property
+    def base_is_taring(self) -> bool:
+        """Whether the base policy holds still for its sensor tare this step."""
+        return bool(self.base.last_commands) and self.base.last_commands[0] is None
+
     def compose(self, residual: np.ndarray) -> np.ndarray:
-        """Env action (6,) float32 for this step from the residual (7,) in [-1, 1] (clipped);
-        sets the force offset for the next step."""
+        """Env action (6,) float32 for this step from the residual (7,) in [-1, 1] (clipped):
+        the base command plus the low-passed twist through J_t⁻¹; sets the force offset for
+        the next step. While the base tares its sensor the residual is ignored."""
         r = np.clip(np.asarray(residual, dtype=float).reshape(RESIDUAL_ACTION_SIZE), -1.0, 1.0)
         if not np.all(np.isfinite(r)):
             raise ValueError(f"residual action must be finite, got {residual}")
-        s = self.settings
         action = self.base_action.astype(float)
-        twist_tool = r[1:] * s.twist_scale
-        if np.any(twist_tool != 0.0):
+        if self.base_is_taring:
+            return np.clip(action, -1.0, 1.0).astype(np.float32)
+        s = self.settings
+        self.twist_tool += self._twist_alpha * (r[1:] * s.twist_scale - self.twist_tool)
+        if np.any(self.twist_tool != 0.0):
             jacobian = tcp_state(self.robot, self._data, self._q).jacobian_tool
-            qd, _, _ = damped_inverse_solve(jacobian, twist_tool, self._sigma_threshold,
+            qd, _, _ = damped_inverse_solve(jacobian, self.twist_tool, self._sigma_threshold,
                                             self._damping_max)
             action = action + qd / self._limits
         target = float(r[0] * s.force_scale_N)
@@ -180,17 +221,30 @@ class ResidualComposer:
             action, _ = self.base.predict(reading, episode_start=np.array([episode_start]),
                                           force_offset_N=self.force_offset_N)
             self.base_action = np.asarray(action, dtype=np.float32)
+            tared = float(reading[_FORCE][0]) - self.base.sensor_zero_N(0)
+            self._errors = np.roll(self._errors, 1)
+            self._errors[0] = tared - self.force_target_N
         else:  # a diverged simulation's last observation: nothing to control
-            self.base_action = np.zeros(6, dtype=np.float32)
-        scale = self.settings.force_scale_N
-        offset = self.force_offset_N / scale if scale > 0.0 else 0.0
-        return np.concatenate([obs, self.base_action, [offset]]).astype(np.float32)
+            self.base_action = np.zeros(ACTION_SIZE, dtype=np.float32)
+        s = self.settings
+        offset = self.force_offset_N / s.force_scale_N if s.force_scale_N > 0.0 else 0.0
+        normal = self.twist_tool[2] / s.normal_scale_mps if s.normal_scale_mps > 0.0 else 0.0
+        s_bar = float(obs[_PROGRESS][0]) * self.path.duration_s
+        curvature = float(np.linalg.norm(self.path.tangent_derivative(s_bar))) \
+            / self.path.speed_mps ** 2
+        return np.concatenate([obs, self.base_action, [offset, normal], self._errors,
+                               [curvature]]).astype(np.float32)
+
+
+def _low_pass_alpha(dt: float, time_constant_s: float) -> float:
+    """Per-step gain of a first-order low-pass (1: no filter)."""
+    return 1.0 if time_constant_s == 0.0 else 1.0 - float(np.exp(-dt / time_constant_s))
 
 
 class ResidualEnv(gym.Wrapper):
     """``SurfaceFinishEnv`` whose action is a residual on a base controller (module docstring).
 
-    Observation ``Box(-inf, inf, (35,))``, action ``Box(-1, 1, (7,))``; the reward is the
+    Observation ``Box(-inf, inf, (45,))``, action ``Box(-1, 1, (7,))``; the reward is the
     env's plus the shaping terms (0 by default). ``info`` adds ``reward_force_shaping``,
     ``reward_residual``,
     ``return_<term>`` (episode sums of the reward terms), ``force_offset_N`` (Δf used for the
@@ -255,7 +309,7 @@ class ResidualPolicy:
         self.last_residual = np.zeros(RESIDUAL_ACTION_SIZE, dtype=np.float32)
 
     def agent_action(self, agent_observation: np.ndarray, deterministic: bool = True):
-        """The model's residual (7,) for an agent observation (35,)."""
+        """The model's residual (7,) for an agent observation (45,)."""
         obs = agent_observation[None]
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)

@@ -1,4 +1,4 @@
-"""Benchmark of the multi-stage time-optimal planner (EQUATIONS.md §2).
+"""Benchmark of the multi-stage time-optimal planner (docs/paper.md §2).
 
 For the task's waypoints (``planners.programs.weave_waypoints``): 44 on the UR10's
 blade and 7 on the UR5's:

@@ -1,4 +1,4 @@
-"""The Cartesian path re-parametrized by scaled arc length (EQUATIONS.md §3-4, Algorithm 1).
+"""The Cartesian path re-parametrized by scaled arc length (docs/paper.md §3-4, Algorithm 1).
 
 A path P̄(s̄) in the world frame [m] whose parameter s̄ = s / v_d [s] is the time at which a tool
 moving at the constant speed v_d [m/s] reaches that point, so |dP̄/ds̄| = v_d (eq. 16).

@@ -1,6 +1,6 @@
 """The optimal joint trajectory: result type, Hermite–Simpson interpolant (eq. 12), Cartesian path.
 
-The grid (EQUATIONS.md §2) is the concatenation of the stages' uniform grids: stage p has
+The grid (docs/paper.md §2) is the concatenation of the stages' uniform grids: stage p has
 ``n_p`` intervals of ``Δt_p``; the boundary node of two stages is shared, and waypoint p sits at
 grid index ``waypoint_index[p]``. Inside interval k (τ = t − t_k, h = Δt) the state X = [q; q̇]
 with F = Ẋ = [q̇; q̈] follows eq. 12:
@@ -50,7 +50,7 @@ class TrajectorySample:
 
 @dataclass(frozen=True)
 class OptimalTrajectory:
-    """Solution of the multi-stage time-optimal problem (EQUATIONS.md §2, eq. 11).
+    """Solution of the multi-stage time-optimal problem (docs/paper.md §2, eq. 11).
 
     Grid arrays have one row per grid point (K = Σ n_p + 1), midpoint arrays one row per
     interval (K − 1). Torques are RNEA(q, q̇, q̈) of the planner's model [N m].

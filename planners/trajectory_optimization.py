@@ -1,4 +1,4 @@
-"""Multi-stage time-optimal trajectory through joint waypoints (EQUATIONS.md §2, Sec. 3).
+"""Multi-stage time-optimal trajectory through joint waypoints (docs/paper.md §2, Sec. 3).
 
 Formulation (choices where the paper is ambiguous are parameters of ``plan_time_optimal``):
 

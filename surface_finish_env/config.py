@@ -1,8 +1,8 @@
 """The env's settings, in a few validated groups, each field with its unit and meaning.
 
-``EnvConfig`` holds one frozen dataclass per concern: the robot, part and task (``SetupConfig``), the
-force sensor (``SensingConfig``), the world's deviations from the plan drawn per episode
-(``RandomizationConfig``), the reward (``RewardConfig``), the episode end
+``EnvConfig`` holds one frozen dataclass per concern: the robot, part and task
+(``SetupConfig``), the force sensor (``SensingConfig``), the world's deviations from the plan
+drawn per episode (``RandomizationConfig``), the reward (``RewardConfig``), the episode end
 (``TerminationConfig``), and the physics of the pad contact and the tool
 (``surface_finish_env.mjcf.ContactParameters``, ``planners.robot.ToolSpec``). Every field
 name is unique across the groups, so a flat keyword (``gymnasium.make(...,
@@ -59,6 +59,17 @@ def per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarray
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0.0)):
         raise ValueError(f"{name} must be >= 0 (a number or one per axis), got {value!r}")
     return arr
+
+
+def value_range(name: str, value: float | tuple[float, float]) -> tuple[float, float]:
+    """A non-negative value or (low, high) range as (low, high): a number v means [v, v]."""
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.array([arr[0], arr[0]])
+    if arr.size != 2 or not np.all(np.isfinite(arr)) or arr[0] < 0.0 or arr[0] > arr[1]:
+        raise ValueError(f"{name} must be v >= 0 or (low, high) with 0 <= low <= high, "
+                         f"got {value!r}")
+    return float(arr[0]), float(arr[1])
 
 
 def bias_range(value: float | tuple[float, float]) -> tuple[float, float]:
@@ -121,14 +132,16 @@ class SensingConfig:
     force_noise_std_N: float = setting(0.0, "white noise on the sensor, per physics step [N]")
     force_bias_N: float | tuple[float, float] = setting(
         0.0, "sensor bias drawn per episode in [-b, b] or [low, high] [N]")
-    force_sensor_lag_s: float = setting(0.0, "first-order lag of the sensor signal [s]")
+    force_sensor_lag_s: float | tuple[float, float] = setting(
+        0.0, "first-order lag of the sensor signal, or drawn per episode in [low, high] [s]")
     force_filter_hz: float = setting(
         70.0, "2nd-order Butterworth low-pass of the reading (the paper's 70 Hz) [Hz]")
 
     def __post_init__(self) -> None:
-        _nonnegative(self, "force_noise_std_N", "force_sensor_lag_s")
+        _nonnegative(self, "force_noise_std_N")
         _positive(self, "force_filter_hz")
         bias_range(self.force_bias_N)
+        value_range("force_sensor_lag_s", self.force_sensor_lag_s)
 
 
 @dataclass(frozen=True)
@@ -146,9 +159,29 @@ class RandomizationConfig:
         None, "disturbance: lift the tool off the part once progress passes this [-]")
     lift_off_height_m: float = setting(0.01, "how far the disturbance lifts the tool [m]")
     lift_off_duration_s: float = setting(0.2, "over this time [s]")
+    friction_coefficient_range: tuple[float, float] | None = setting(
+        None, "pad-part friction μ drawn per episode in [low, high] [-]; None: the contact's")
+    soft_region_count: tuple[int, int] = setting(
+        (0, 0), "number of softer regions on the part, drawn per episode in [low, high]")
+    soft_region_radius_m: float = setting(
+        0.03, "radius of a softer region (Gaussian: stiffness factor f at its centre) [m]")
+    soft_region_stiffness_factor: tuple[float, float] = setting(
+        (0.3, 0.7), "contact stiffness at a soft region's centre / elsewhere, drawn per "
+                    "region in [low, high] [-]")
 
     def __post_init__(self) -> None:
         _nonnegative(self, "start_offset_m")
+        _positive(self, "soft_region_radius_m")
+        if self.friction_coefficient_range is not None:
+            value_range("friction_coefficient_range", self.friction_coefficient_range)
+        lo, hi = value_range("soft_region_count", self.soft_region_count)
+        if lo != int(lo) or hi != int(hi):
+            raise ValueError(f"soft_region_count must be whole numbers, got "
+                             f"{self.soft_region_count!r}")
+        lo, hi = value_range("soft_region_stiffness_factor", self.soft_region_stiffness_factor)
+        if not 0.0 < lo <= hi <= 1.0:
+            raise ValueError("soft_region_stiffness_factor must lie in (0, 1], got "
+                             f"{self.soft_region_stiffness_factor!r}")
         _positive(self, "lift_off_height_m", "lift_off_duration_s")
         per_axis("registration_translation_m", self.registration_translation_m)
         per_axis("registration_rotation_rad", self.registration_rotation_rad)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ from surface_finish_env.config import (
     bias_range,
     defaults_table,
     per_axis,
+    value_range,
 )
 from surface_finish_env.force_sensing import (
     GRAVITY_MPS2,
@@ -63,10 +65,10 @@ ACTION_SIZE = 6
 REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness")
 TERMINATION_REASONS = (
     "path_completed", "path_end_uncovered", "left_path", "excessive_force", "lost_contact",
-    "joint_limit", "unstable_simulation",
+    "joint_limit", "unstable_simulation", "time_limit",
 )
-"""``info["termination_reason"]`` of a terminated episode; a truncated one says
-``"time_limit"``; ``None`` while it runs."""
+"""Every ``info["termination_reason"]`` at an episode's end: ``time_limit`` is the one
+truncation, the others terminate; it is ``None`` while the episode runs."""
 
 RESET_OPTIONS = {
     "registration_translation_m": "this episode's part shift (3,) [m] instead of a random draw",
@@ -194,9 +196,10 @@ class SurfaceFinishEnv(gym.Env):
                              else term.time_limit_s)
         self.force_noise_std_N = sensing.force_noise_std_N
         self.force_bias_range_N = np.array(bias_range(sensing.force_bias_N))
-        self._lag_alpha = (1.0 if sensing.force_sensor_lag_s == 0.0 else
-                           1.0 - math.exp(-t.physics_timestep_s / sensing.force_sensor_lag_s))
+        self.force_sensor_lag_range_s = value_range("force_sensor_lag_s",
+                                                    sensing.force_sensor_lag_s)
         self.pad_stiffness_range_N_per_m = rnd.pad_stiffness_range_N_per_m
+        self.randomization = rnd
         self.weights = config.reward.weights
         self.path_error_scale_m = config.reward.path_error_scale_m
         self.alignment_scale_rad = config.reward.alignment_scale_rad
@@ -260,6 +263,8 @@ class SurfaceFinishEnv(gym.Env):
         self._lift_off_until = None
         self._s_bar, self._surface = None, None
         self._update_path_state()
+        if self.soft_regions:
+            self._update_soft_regions()
         self._prev_action = np.zeros(ACTION_SIZE)
         self._time_off_contact = 0.0
         self._normal_force, self._in_contact = self._contact_normal_force()
@@ -302,6 +307,8 @@ class SurfaceFinishEnv(gym.Env):
         mujoco.mj_kinematics(m, d)
         s_bar_before = self._s_bar
         self._update_path_state()
+        if self.soft_regions:
+            self._update_soft_regions()
         normal_force, in_contact = self._contact_normal_force()
         self._normal_force, self._in_contact = normal_force, in_contact
         self._time_off_contact = 0.0 if in_contact else self._time_off_contact + self.dt
@@ -367,16 +374,23 @@ class SurfaceFinishEnv(gym.Env):
         self.data.mocap_quat[self._mocap] = quat
         self._force_bias = float(options.get("force_bias_N",
                                              rng.uniform(*self.force_bias_range_N)))
+        self.force_sensor_lag_s = float(rng.uniform(*self.force_sensor_lag_range_s))
+        self._lag_alpha = (1.0 if self.force_sensor_lag_s == 0.0 else 1.0 - math.exp(
+            -self.model.opt.timestep / self.force_sensor_lag_s))
+        rnd = self.randomization
+        if rnd.friction_coefficient_range is not None:
+            self._episode_contact = replace(self.contact, friction_coefficient=float(
+                rng.uniform(*rnd.friction_coefficient_range)))
+        else:
+            self._episode_contact = self.contact
+        self.soft_regions = self._draw_soft_regions(rng)
         tool = self.robot.tool
         stiffness = tool.pad_stiffness_N_per_m
         if self.pad_stiffness_range_N_per_m is not None:
             stiffness = float(rng.uniform(*self.pad_stiffness_range_N_per_m))
         stiffness = float(options.get("pad_stiffness_N_per_m", stiffness))
-        joint = self._pad_joint
-        self.model.jnt_stiffness[joint] = stiffness
-        self.model.dof_damping[self.model.jnt_dofadr[joint]] = (
-            2.0 * tool.pad_damping_ratio * math.sqrt(stiffness * tool.pad_mass_kg))
         self.pad_stiffness_N_per_m = stiffness
+        self._set_contact_stiffness(stiffness)
         q = self._start_configuration(options.get("start_offset_m", self.start_offset_m))
         self.data.qpos[:6] = q
         self.data.act[:6] = q  # the servos' position targets
@@ -384,6 +398,41 @@ class SurfaceFinishEnv(gym.Env):
         # The pad at rest on its spring: weight along the slide axis (tool z) / stiffness.
         z_tool_world_z = self.robot.tcp_pose(q).rotation[2, 2]
         self.data.qpos[6] = -tool.pad_mass_kg * GRAVITY_MPS2 * z_tool_world_z / stiffness
+
+    def _draw_soft_regions(self, rng: np.random.Generator) -> list[tuple[float, float, float]]:
+        """Softer regions of the part for this episode: (x, y) centres in the surface frame at
+        points of the path drawn uniformly along it, and their stiffness factors."""
+        rnd = self.randomization
+        lo, hi = (int(v) for v in rnd.soft_region_count)
+        count = int(rng.integers(lo, hi + 1)) if hi > 0 else 0
+        path, nominal = self.task.path, self.task.workpiece
+        regions = []
+        for _ in range(count):
+            s = float(rng.uniform(0.0, path.duration_s))
+            x, y = nominal.closest_point(path.position(s)).chord_span_m
+            regions.append((float(x), float(y),
+                            float(rng.uniform(*rnd.soft_region_stiffness_factor))))
+        return regions
+
+    def _set_contact_stiffness(self, stiffness: float) -> None:
+        """Pad slide stiffness [N/m] (and its damping for the tool's damping ratio)."""
+        tool = self.robot.tool
+        self.model.jnt_stiffness[self._pad_joint] = stiffness
+        self.model.dof_damping[self.model.jnt_dofadr[self._pad_joint]] = (
+            2.0 * tool.pad_damping_ratio * math.sqrt(stiffness * tool.pad_mass_kg))
+        self._contact_stiffness = stiffness
+
+    def _update_soft_regions(self) -> None:
+        """The contact stiffness under the pad: the pad's in series with the part's, lumped as
+        k = k_pad · Π_i (1 - (1 - f_i) exp(-d_i² / r²)), d_i the distance in the surface plane
+        from the pad's foot point to region i's centre."""
+        x, y = self._surface.chord_span_m.tolist()
+        inv_r2 = 1.0 / self.randomization.soft_region_radius_m ** 2
+        factor = 1.0
+        for cx, cy, f in self.soft_regions:
+            d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+            factor *= 1.0 - (1.0 - f) * math.exp(-d2 * inv_r2)
+        self._set_contact_stiffness(self.pad_stiffness_N_per_m * factor)
 
     def _start_configuration(self, start_offset_m: float) -> np.ndarray:
         q = np.asarray(self.task.q_start, dtype=float)
@@ -452,7 +501,7 @@ class SurfaceFinishEnv(gym.Env):
         n_world = self._surface.normal_world
         v = self._pad_velocity6[3:]  # from _update_path_state, same instant
         force, torque_axis = tool_friction(
-            v - (v @ n_world) * n_world, normal_force, self.contact)
+            v - (v @ n_world) * n_world, normal_force, self._episode_contact)
         d.xfrc_applied[self._body_pad, :3] = force
         lever = self._tip_world - d.xipos[self._body_pad]
         d.xfrc_applied[self._body_pad, 3:] = cross3(lever, force) + torque_axis * self._z_tool
@@ -554,6 +603,7 @@ class SurfaceFinishEnv(gym.Env):
             "in_contact": bool(in_contact),
             "tool_axis_error_rad": self._tool_axis_error_rad,
             "finished_fraction": self._finished_fraction,
+            "contact_stiffness_N_per_m": self._contact_stiffness,
             "time_s": float(self.data.time),
             "pad_tip_world_m": self._tip_world,
         }

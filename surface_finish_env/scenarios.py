@@ -39,6 +39,26 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "force_sensor_lag_s": 0.01,
         "force_noise_std_N": 0.2,
     },
+    # Where a constant calibration is not enough: what the contact feels like varies per
+    # episode and along the part. The tool starts 5 mm above the part, so the sensor can be
+    # tared in free air (a real cell does; the reference policy's ``tare``) and a constant
+    # bias is not the agent's to learn. Per episode: the registration error, a pad stiffness
+    # of 2000-8000 N/m, 0-20 ms of sensor lag, a bias of 0.5-1.5 N, friction 0.2-0.5; along
+    # the part, one to three softer regions (3 cm radius, 30-70 % of the stiffness at their
+    # centre) at places drawn along the path.
+    "variable": {
+        "start_offset_m": 0.005,
+        "registration_translation_m": 0.005 * _PER_AXIS,
+        "registration_rotation_rad": float(np.deg2rad(2.0)) * _PER_AXIS,
+        "pad_stiffness_range_N_per_m": (2000.0, 8000.0),
+        "force_bias_N": (0.5, 1.5),
+        "force_sensor_lag_s": (0.0, 0.02),
+        "force_noise_std_N": 0.2,
+        "friction_coefficient_range": (0.2, 0.5),
+        "soft_region_count": (1, 3),
+        "soft_region_radius_m": 0.03,
+        "soft_region_stiffness_factor": (0.3, 0.7),
+    },
 }
 
 

@@ -14,6 +14,7 @@ from baselines.policies import reference_policy
 from baselines.policy_loading import load_policy
 from baselines.residual import (
     AGENT_OBSERVATION_SIZE,
+    AGENT_OBSERVATION_SLICES,
     RESIDUAL_REWARD_TERMS,
     ResidualEnv,
     ResidualPolicy,
@@ -27,6 +28,7 @@ from surface_finish_env.scenarios import make_scenario_env
 SCENARIO = "randomized"  # noise, lag, bias: every random draw must line up
 _Q = OBSERVATION_SLICES["joint_position_rad"]
 _FORCE = OBSERVATION_SLICES["normal_force_N"]
+OFFSET = AGENT_OBSERVATION_SLICES["force_offset"].start
 TINY = dict(timesteps=200, learning_starts=50, eval_every_steps=100, eval_episodes=1,
             batch_size=32, net_arch=(16, 16), checkpoint_every_steps=100)
 
@@ -57,7 +59,8 @@ def test_zero_residual_reproduces_the_reference_exactly():
 @pytest.mark.parametrize("component", range(6))
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_full_twist_residual_moves_the_tool_by_exactly_the_scale(component, sign):
-    settings = ResidualSettings(linear_scale_mps=0.005, angular_scale_rad_s=0.05)
+    settings = ResidualSettings(linear_scale_mps=0.005, normal_scale_mps=0.01,
+                                angular_scale_rad_s=0.05, twist_time_constant_s=0.0)
     env = make_residual_env(SCENARIO, settings)
     obs, _ = env.reset(seed=1)
     base = obs[OBSERVATION_SIZE:OBSERVATION_SIZE + 6].astype(float)
@@ -87,7 +90,7 @@ def test_force_residual_shifts_the_setpoint_from_the_next_step(sign):
     residual[0] = sign
     obs_w, _, _, _, info = env.step(residual)
     assert info["force_offset_N"] == sign * 2.0
-    assert obs_w[-1] == sign  # Δf / force_scale_N
+    assert obs_w[OFFSET] == sign  # Δf / force_scale_N
     obs, *_ = plain.step(first)
     np.testing.assert_array_equal(obs_w[:OBSERVATION_SIZE], obs)
     # the controller regulates f - Δf (setpoint f_d + Δf); contact is still judged on f
@@ -108,10 +111,45 @@ def test_force_offset_follows_the_residual_through_the_documented_low_pass():
         obs, _, _, _, info = env.step(residual)
         expected = 0.75 * 2.0 * (1.0 - (1.0 - alpha) ** n)
         assert info["force_offset_N"] == pytest.approx(expected, rel=1e-12)
-        assert obs[-1] == pytest.approx(expected / 2.0, rel=1e-6)  # float32 observation
+        assert obs[OFFSET] == pytest.approx(expected / 2.0, rel=1e-6)  # float32 observation
     assert info["force_offset_N"] > 0.95 * 1.5  # 20 steps = 3.2 time constants
     obs, _ = env.reset(seed=5)
-    assert obs[-1] == 0.0 and env.composer.force_offset_N == 0.0  # reset with the episode
+    assert obs[OFFSET] == 0.0 and env.composer.force_offset_N == 0.0  # reset with the episode
+
+
+def test_twist_follows_the_residual_through_the_documented_low_pass():
+    settings = ResidualSettings(normal_scale_mps=0.01, twist_time_constant_s=0.02)
+    env = make_residual_env(SCENARIO, settings)
+    env.reset(seed=5)
+    alpha = 1.0 - np.exp(-env.unwrapped.dt / 0.02)
+    residual = np.array([0, 0, 0, -0.5, 0, 0, 0])
+    for n in range(1, 11):
+        obs, *_ = env.step(residual)
+        expected = -0.5 * 0.01 * (1.0 - (1.0 - alpha) ** n)
+        assert env.composer.twist_tool[2] == pytest.approx(expected, rel=1e-12)
+        assert obs[AGENT_OBSERVATION_SLICES['normal_velocity_residual']][0] == pytest.approx(
+            expected / 0.01, rel=1e-6)
+    np.testing.assert_array_equal(env.composer.twist_tool[[0, 1, 3, 4, 5]], 0.0)
+
+
+def test_the_residual_waits_for_the_base_tare():
+    """On a task that starts off the part the base tares its sensor first (0.1 s holding
+    still): the residual has no effect then, and the tared error enters the observation."""
+    env = make_residual_env("variable", ResidualSettings(normal_scale_mps=0.01,
+                                                         twist_time_constant_s=0.0))
+    env.reset(seed=0)
+    steps = env.composer.base.tare_steps
+    assert steps == round(0.1 / env.unwrapped.dt)
+    for _ in range(steps):  # the readings at reset and after each step held still
+        obs, _, _, _, info = env.step(np.ones(7))
+        np.testing.assert_array_equal(info["env_action"], 0.0)
+    zero = env.composer.base.sensor_zero_N(0)
+    assert zero == pytest.approx(env.unwrapped._force_bias, abs=0.1)  # bias in free air
+    obs, _, _, _, info = env.step(np.ones(7))
+    assert np.any(info["env_action"] != 0.0)  # the tare is over
+    history = obs[AGENT_OBSERVATION_SLICES['force_error_history']]
+    reading = obs[OBSERVATION_SLICES["normal_force_N"]][0]
+    assert history[0] == pytest.approx(reading - zero - 10.0, abs=1e-4)
 
 
 def test_residual_and_env_actions_are_clipped():
@@ -132,14 +170,14 @@ def test_residual_and_env_actions_are_clipped():
 @pytest.mark.filterwarnings("ignore:.*observation space m.* value is")
 def test_agent_observation_space_holds_the_base_command():
     env = make_residual_env(SCENARIO)
-    assert env.observation_space.shape == (AGENT_OBSERVATION_SIZE,) == (35,)
+    assert env.observation_space.shape == (AGENT_OBSERVATION_SIZE,) == (45,)
     assert env.action_space.shape == (7,)
     assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
     obs, _ = env.reset(seed=3)
     assert obs.dtype == np.float32 and obs in env.observation_space
     np.testing.assert_array_equal(obs[OBSERVATION_SIZE:OBSERVATION_SIZE + 6],
                                   env.composer.base_action)
-    assert np.any(obs[OBSERVATION_SIZE:OBSERVATION_SIZE + 6] != 0.0) and obs[-1] == 0.0
+    assert np.any(obs[OBSERVATION_SIZE:OBSERVATION_SIZE + 6] != 0.0) and obs[OFFSET] == 0.0
     check_env(env, skip_render_check=True)
 
 

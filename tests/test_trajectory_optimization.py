@@ -1,4 +1,4 @@
-"""The multi-stage time-optimal NLP (EQUATIONS.md §2) on small UR5 cases.
+"""The multi-stage time-optimal NLP (docs/paper.md §2) on small UR5 cases.
 
 Tolerances: IPOPT runs with tol = constr_viol_tol = 1e-8 on scaled constraints, so constraint
 residuals are ~1e-8 of their scale; fixed variables (waypoints, rest) are exact.

@@ -1,4 +1,4 @@
-"""The converging path planner (EQUATIONS.md §5, eqs. 20-23), world frame, SI units.
+"""The converging path planner (docs/paper.md §5, eqs. 20-23), world frame, SI units.
 
 s̄ = s / v_d is the scaled arc length [s] of ``ArcLengthPath``: a tool moving at v_d along P̄
 advances s̄ at 1 s/s, so β_s is a rate in [1/s] and DC decays like exp(β_s t).

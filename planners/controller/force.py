@@ -1,4 +1,4 @@
-"""Impedance force control along the tool Z axis (EQUATIONS.md §6, eq. 33).
+"""Impedance force control along the tool Z axis (docs/paper.md §6, eq. 33).
 
 f_e = f_c - f_d,  v_f = -k_fp f_e - k_fd f_i,  ḟ_i = f_e,
 

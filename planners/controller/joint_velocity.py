@@ -1,4 +1,4 @@
-"""Joint-velocity synthesis q̇_d = J_t⁻¹ V (EQUATIONS.md §6, eqs. 32 and 34).
+"""Joint-velocity synthesis q̇_d = J_t⁻¹ V (docs/paper.md §6, eqs. 32 and 34).
 
 J_t is the 6x6 TCP Jacobian in the tool frame (Pinocchio ``LOCAL``), rows ordered [v; ω] as
 Pinocchio does (the paper writes [ω; v]). The tool twist of eq. 34 is

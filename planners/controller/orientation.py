@@ -1,4 +1,4 @@
-"""Velocity-direction kinematics and the orientation law (EQUATIONS.md §5-6, eqs. 24-31).
+"""Velocity-direction kinematics and the orientation law (docs/paper.md §5-6, eqs. 24-31).
 
 The tool's commanded velocity is v_d along its Y axis (eq. 32), so the direction of travel is the
 tool Y axis, described by two spherical angles in the world (base) frame (eq. 24):

@@ -1,4 +1,4 @@
-"""The paper's path-following + force controller (EQUATIONS.md §5-6), MuJoCo-free.
+"""The paper's path-following + force controller (docs/paper.md §5-6), MuJoCo-free.
 
 Per step (``PathFollowingController.command``):
 
