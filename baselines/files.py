@@ -78,8 +78,14 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
-    with atomic_write(path, "wb") as f:
-        f.write(data)
+    """``data`` to ``path`` atomically; a failed write (full disk, file size limit) is an
+    ``OutputPathError`` saying that the previous file is unchanged."""
+    try:
+        with atomic_write(path, "wb") as f:
+            f.write(data)
+    except OSError as exc:
+        raise OutputPathError(f"cannot write {path}: {exc.strerror or exc}; any previous file "
+                              "there is unchanged") from exc
     return Path(path)
 
 

@@ -210,7 +210,7 @@ def _compile(functions: list[ca.Function], cache_dir: str | Path | None = None
             digest = hashlib.sha256(Path(source).read_bytes()
                                     + " ".join([compiler, *flags]).encode()).hexdigest()[:24]
             cached = cache / f"nlp_blocks_{digest}.so" if cache is not None else None
-            if cached is not None and cached.is_file():
+            if cached is not None and _intact(cached):
                 jobs.append((members, str(cached), None, None))
                 continue
             library = os.path.join(folder, f"nlp_blocks_{k}.so")
@@ -230,15 +230,34 @@ def _compile(functions: list[ca.Function], cache_dir: str | Path | None = None
     return out  # type: ignore[return-value]
 
 
+def _checksum_file(library: Path) -> Path:
+    return library.with_suffix(".sha256")
+
+
+def _intact(library: Path) -> bool:
+    """Whether a cached ``library`` is the one that was stored: its SHA-256 matches the one
+    recorded beside it (a truncated or overwritten ``.so`` would crash the process when
+    loaded, so it is compiled again instead)."""
+    try:
+        recorded = _checksum_file(library).read_text().strip()
+        return hashlib.sha256(library.read_bytes()).hexdigest() == recorded
+    except OSError:
+        return False
+
+
 def _store(library: Path, cached: Path) -> str:
-    """Copy a freshly compiled ``library`` to ``cached`` (a temporary name, then an atomic
-    rename: safe under concurrent runs) and return that path; the library's own path if the
-    cache folder is not writable."""
+    """Copy a freshly compiled ``library`` to ``cached`` with its SHA-256 beside it (each a
+    temporary name, then an atomic rename: safe under concurrent runs; the checksum last, so
+    a library without a matching checksum is never trusted) and return that path; the
+    library's own path if the cache folder is not writable."""
     try:
         cached.parent.mkdir(parents=True, exist_ok=True)
-        partial = cached.with_suffix(f".{os.getpid()}.tmp")
-        shutil.copyfile(library, partial)
-        os.replace(partial, cached)
+        data = library.read_bytes()
+        checksum = hashlib.sha256(data).hexdigest().encode()
+        for target, payload in ((cached, data), (_checksum_file(cached), checksum)):
+            partial = target.with_suffix(f"{target.suffix}.{os.getpid()}.tmp")
+            partial.write_bytes(payload)
+            os.replace(partial, target)
         return str(cached)
     except OSError:
         return str(library)

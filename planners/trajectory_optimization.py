@@ -126,6 +126,14 @@ class _Layout:
         return self.offsets()["v_d"][1]
 
 
+def nlp_variable_count(n_joints: int, n_stages: int, intervals_per_stage: int) -> int:
+    """Variables of the NLP for ``n_stages`` stages of ``intervals_per_stage`` intervals each
+    (``plan_time_optimal``'s layout: q, q̇, q̈ at grid points and midpoints, Δt_p, v_d)."""
+    k_grid = n_stages * intervals_per_stage + 1
+    return _Layout(n_joints, k_grid, n_stages, np.full(n_stages, intervals_per_stage),
+                   np.empty(0, int), np.empty(0, int)).n_variables
+
+
 @contextlib.contextmanager
 def _single_threaded_blas():
     """MUMPS's BLAS (CasADi's bundled OpenBLAS) on one thread while planning, then as before.

@@ -10,6 +10,7 @@ from planner_cases import ik_waypoints
 
 from baselines.cli import main
 from planners.robot import load_robot
+from planners.trajectory_optimization import nlp_variable_count
 
 SUMMARY_KEYS = {"success", "solver_status", "iterations", "speed_mps", "duration_s",
                 "solve_time_s", "n_variables", "n_constraints", "torque_fraction",
@@ -34,6 +35,7 @@ def test_plan_writes_npz_and_summary(waypoints_file, tmp_path):
     info = json.loads(summary.read_text())
     assert SUMMARY_KEYS <= set(info)
     assert info["success"] and info["solver_status"] == "Solve_Succeeded"
+    assert info["n_variables"] == nlp_variable_count(6, 3, 4)  # the size printed up front
     assert info["torque_fraction"] == 0.6 and len(info["tcp_offset_m"]) == 3
     assert info["max_path_deviation_m"] < 2e-3
     data = np.load(out)
@@ -68,3 +70,92 @@ def test_plan_missing_file_exit_2(tmp_path, capsys):
                str(tmp_path / "o.npz")])
     assert rc == 2
     assert "cannot read waypoints" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("out, json_out, named", [
+    ("missing/plan.npz", None, "missing"), ("plan_noext", None, ".npz"),
+    ("plan.npz", "missing/summary.json", "missing"), ("plan.npz", "summary.txt", ".json")])
+def test_plan_output_paths_are_checked_before_the_solve(waypoints_file, tmp_path, capsys,
+                                                        monkeypatch, out, json_out, named):
+    """A missing folder or a wrong suffix is named before any solve (the planner is never
+    called) and nothing is written; no suffix is appended silently."""
+    import planners.trajectory_optimization as optimization
+
+    def never(*args, **kwargs):
+        raise AssertionError("the planner ran before the output paths were checked")
+
+    monkeypatch.setattr(optimization, "plan_time_optimal", never)
+    argv = ["plan", "--robot", "ur5", "--waypoints", str(waypoints_file),
+            "--out", str(tmp_path / out)]
+    if json_out is not None:
+        argv += ["--json", str(tmp_path / json_out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("surface-finish plan: ") and named in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([] if "missing" not in out else [])
+
+
+@pytest.mark.parametrize("option", ["--dense-per-interval", "--intervals-per-stage"])
+def test_plan_rejects_counts_below_one(waypoints_file, tmp_path, capsys, option):
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", "--waypoints", str(waypoints_file), "--out", str(tmp_path / "o.npz"),
+              option, "0"])
+    assert exc.value.code == 2 and "must be >= 1" in capsys.readouterr().err
+
+
+def test_plan_keeps_the_old_file_when_the_write_is_cut_short(waypoints_file, tmp_path):
+    """With the file size capped (``ulimit -f``: the write fails with EFBIG) the previous plan
+    survives intact and no partial file is left beside it."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "plan.npz"
+    out.write_bytes(b"previous plan")
+    script = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+              "resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048)); "
+              "from baselines.cli import main; sys.exit(main(sys.argv[1:]))")
+    result = subprocess.run([sys.executable, "-c", script, "plan", "--robot", "ur5",
+                             "--waypoints", str(waypoints_file), "--intervals-per-stage", "4",
+                             "--out", str(out), "--no-jit-cache"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2
+    assert "cannot write" in result.stderr and "unchanged" in result.stderr
+    assert out.read_bytes() == b"previous plan"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.npz"]
+
+
+def test_plan_defaults_are_the_planners():
+    """The CLI's defaults (and the values its --help quotes) are ``plan_time_optimal``'s."""
+    import argparse
+    import inspect
+
+    from baselines.cli import build_parser
+    from planners.trajectory_optimization import plan_time_optimal
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    plan = sub.choices["plan"]
+    signature = inspect.signature(plan_time_optimal).parameters
+    for option, parameter in (("torque_fraction", "torque_fraction"),
+                              ("intervals_per_stage", "intervals_per_stage"),
+                              ("path_tolerance", "path_tolerance_m")):
+        action = next(a for a in plan._actions if a.dest == option)
+        assert action.default == signature[parameter].default, option
+        assert f"default {action.default}" in action.help, option
+
+
+def test_plan_prints_its_size_first_and_stops_cleanly_on_ctrl_c(waypoints_file, tmp_path,
+                                                                capsys, monkeypatch):
+    """The problem's size is printed before the solve starts; Ctrl-C during the solve ends
+    the command with status 130 and writes nothing."""
+    import planners.trajectory_optimization as optimization
+
+    def interrupted(*args, **kwargs):
+        assert "variables" in capsys.readouterr().err  # printed before the solve
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(optimization, "plan_time_optimal", interrupted)
+    out = tmp_path / "o.npz"
+    assert main(["plan", "--robot", "ur5", "--waypoints", str(waypoints_file),
+                 "--out", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err and not out.exists()

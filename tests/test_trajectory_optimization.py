@@ -214,7 +214,7 @@ def test_compiled_cached_derivatives_give_the_same_plan(robot, waypoints, solved
     first = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=True,
                               jit_cache=tmp_path)
     libraries = sorted(tmp_path.iterdir())
-    assert libraries and all(p.suffix == ".so" for p in libraries)
+    assert libraries and {p.suffix for p in libraries} == {".so", ".sha256"}
     assert first.speed_mps == pytest.approx(solved.speed_mps, rel=1e-6)
     np.testing.assert_allclose(first.q_grid, solved.q_grid, atol=1e-6)
     stamps = [p.stat().st_mtime_ns for p in libraries]
@@ -223,3 +223,29 @@ def test_compiled_cached_derivatives_give_the_same_plan(robot, waypoints, solved
     plan_time_optimal(robot, other, intervals_per_stage=N_INTERVALS, jit=True, jit_cache=tmp_path)
     assert sorted(tmp_path.iterdir()) == libraries
     assert [p.stat().st_mtime_ns for p in libraries] == stamps
+
+
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler")
+@pytest.mark.parametrize("damage", ["truncate", "overwrite", "no checksum"])
+def test_a_damaged_cached_library_is_compiled_again(tmp_path, damage):
+    """A cached derivative library that is not the one stored (cut short, overwritten, or
+    without its checksum) is never loaded (loading a truncated .so kills the process): it is
+    compiled again, gives the right values, and the cache holds an intact copy afterwards."""
+    import casadi as ca
+
+    from planners.nlp_blocks import _compile
+
+    x = ca.SX.sym("x", 2)
+    function = ca.Function("cache_probe", [x], [ca.sin(x[0]) * x[1] ** 2])
+    _compile([function], tmp_path)
+    (library,) = tmp_path.glob("*.so")
+    intact = library.read_bytes()
+    if damage == "truncate":
+        library.write_bytes(intact[: len(intact) // 3])
+    elif damage == "overwrite":
+        library.write_bytes(intact[::-1])
+    else:
+        library.with_suffix(".sha256").unlink()
+    (compiled,) = _compile([function], tmp_path)
+    assert float(compiled([0.3, 2.0])) == pytest.approx(np.sin(0.3) * 4.0, rel=1e-12)
+    assert library.read_bytes() == intact

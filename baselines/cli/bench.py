@@ -4,14 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from baselines.cli.common import fail
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from baselines.cli.common import fail, positive_int
 
 
 def _finite_action(text: str) -> float:
@@ -28,8 +21,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default="ur10", choices=sorted(ROBOT_URDFS))
     p.add_argument("--workpiece", default=None,
                    help="a built-in part or a part file (default: the blade)")
-    p.add_argument("--steps", type=_positive_int, default=3000, help="env steps (default 3000)")
-    p.add_argument("--repeats", type=_positive_int, default=3,
+    p.add_argument("--steps", type=positive_int, default=3000, help="env steps (default 3000)")
+    p.add_argument("--repeats", type=positive_int, default=3,
                    help="runs, the best counts (default 3)")
     p.add_argument("--action", type=_finite_action, nargs=6, default=[0.0] * 6,
                    metavar="A", help="the fixed normalized action (default: zeros)")

@@ -19,6 +19,14 @@ def fail(command: str, error: BaseException | str) -> int:
     return EXIT_BAD_INPUT
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def field_default(cls: type, name: str) -> Any:
     """The default of dataclass field ``name`` of ``cls`` (its one home)."""
     for f in fields(cls):

@@ -1,15 +1,22 @@
-"""``surface-finish plan``: the time-optimal trajectory through joint waypoints (EQUATIONS §2-4).
+"""``surface-finish plan``: the time-optimal trajectory through joint waypoints (docs/paper.md
+§2-4).
 
 Writes the grid solution, dense eq. 12 samples and the arc-length Cartesian path to ``--out``
-(.npz) and an optional JSON summary. Bad input: the ``PlanningError`` message on stderr, exit 2.
+(.npz) and an optional JSON summary, each atomically; both paths are checked before the solve.
+Bad input or a failed solve: one line on stderr, exit 2; Ctrl-C: exit 130. The problem's size is
+printed first, and the solver's iteration log every 10 iterations for large problems.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
+
+from baselines.cli.common import fail, positive_int
+
+LARGE_PROBLEM_VARIABLES = 100_000
+"""NLP size from which the solver's progress is printed (every 10 iterations)."""
 
 
 def add_parser(subparsers) -> None:
@@ -21,7 +28,7 @@ def add_parser(subparsers) -> None:
                         help="joint waypoints, .npy of shape (N+1, 6) [rad]")
     parser.add_argument("--torque-fraction", type=float, default=0.7,
                         help="usable share of the URDF effort limits (default 0.7)")
-    parser.add_argument("--intervals-per-stage", type=int, default=10,
+    parser.add_argument("--intervals-per-stage", type=positive_int, default=10,
                         help="collocation intervals per stage n_p (default 10)")
     parser.add_argument("--path-tolerance", type=_tolerance, default=1e-3,
                         help="max TCP distance from the waypoint curve [m] (default 0.001; "
@@ -35,9 +42,10 @@ def add_parser(subparsers) -> None:
                              "when the grid-bounded solution violates one (default), or always")
     parser.add_argument("--no-jit-cache", action="store_true",
                         help="compile the derivative code afresh instead of reusing the cache")
-    parser.add_argument("--dense-per-interval", type=int, default=10,
+    parser.add_argument("--dense-per-interval", type=positive_int, default=10,
                         help="eq. 12 samples per grid interval in the output (default 10)")
-    parser.add_argument("--out", type=Path, required=True, help="output .npz")
+    parser.add_argument("--out", type=Path, required=True,
+                        help="output .npz (the suffix is required, never appended)")
     parser.add_argument("--json", type=Path, default=None, help="summary JSON")
     parser.add_argument("--verbose", action="store_true", help="print IPOPT's log")
     parser.set_defaults(func=run)
@@ -50,32 +58,45 @@ def _tolerance(text: str) -> float | None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from baselines.files import OutputPathError, check_output_path, write_json, write_npz
     from planners.errors import PlanningError
     from planners.robot import load_robot
-    from planners.trajectory_optimization import plan_time_optimal
+    from planners.trajectory_optimization import nlp_variable_count, plan_time_optimal
 
+    try:
+        check_output_path(args.out, (".npz",), what="--out")
+        if args.json is not None:
+            check_output_path(args.json, (".json",), what="--json")
+    except OutputPathError as exc:
+        return fail("plan", exc)
     robot = load_robot(args.robot)
     try:
         try:
             waypoints = np.load(args.waypoints, allow_pickle=False)
         except (OSError, ValueError) as exc:
             raise PlanningError(f"cannot read waypoints {args.waypoints}: {exc}") from exc
+        if waypoints.ndim != 2 or waypoints.shape[0] < 2:
+            raise PlanningError(f"waypoints {args.waypoints}: expected (N+1, {robot.nq}) with "
+                                f"N >= 1, got shape {waypoints.shape}")
+        n_variables = nlp_variable_count(robot.nq, waypoints.shape[0] - 1,
+                                         args.intervals_per_stage)
+        print(f"planning {waypoints.shape[0]} waypoints, {waypoints.shape[0] - 1} stages x "
+              f"{args.intervals_per_stage} intervals: {n_variables} variables", file=sys.stderr)
+        progress = ({"print_level": 5, "print_frequency_iter": 10}
+                    if n_variables >= LARGE_PROBLEM_VARIABLES and not args.verbose else None)
         traj = plan_time_optimal(
             robot, waypoints, intervals_per_stage=args.intervals_per_stage,
             torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
             ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
-            jit_cache=not args.no_jit_cache, verbose=args.verbose)
+            jit_cache=not args.no_jit_cache, verbose=args.verbose, ipopt_options=progress)
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
-        print(f"surface-finish plan: {exc}", file=sys.stderr)
-        return 2
+        return fail("plan", exc)
+    except KeyboardInterrupt:
+        print("surface-finish plan: interrupted, nothing written", file=sys.stderr)
+        return 130
     dense = traj.sample(traj.dense_times(args.dense_per_interval))
     path_points = path.position(path.position_spline.x)  # the equal arc-length samples
-    np.savez(
-        args.out, t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
-        qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, waypoint_index=traj.waypoint_index,
-        speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
-        qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points)
     summary = {
         "success": traj.stats.success,
         "solver_status": traj.stats.status,
@@ -98,8 +119,16 @@ def run(args: argparse.Namespace) -> int:
         "n_waypoints": int(traj.waypoint_index.size),
         "path_length_m": path.length_m,
     }
-    if args.json is not None:
-        args.json.write_text(json.dumps(summary, indent=2) + "\n")
+    try:
+        write_npz(
+            args.out, t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
+            qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, waypoint_index=traj.waypoint_index,
+            speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
+            qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points)
+        if args.json is not None:
+            write_json(args.json, summary)
+    except OutputPathError as exc:
+        return fail("plan", exc)
     print(f"v_d = {traj.speed_mps:.4f} m/s, T = {traj.duration_s:.3f} s, "
           f"{traj.stats.iterations} iterations, {traj.stats.status}")
     return 0
