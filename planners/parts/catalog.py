@@ -5,6 +5,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from planners.parts.blade import BladeGeometry
+from planners.parts.cylinder import CylinderSection
+from planners.parts.dome import DomeCap
+from planners.parts.errors import UnknownPartError
+from planners.parts.saddle import SaddlePanel
 from planners.parts.surface import HeightSurface
 from planners.parts.workpiece import Workpiece
 
@@ -12,6 +16,9 @@ DEFAULT_PART = "blade"
 
 BUILTIN_PARTS: dict[str, Callable[[], HeightSurface]] = {
     "blade": BladeGeometry,
+    "saddle": SaddlePanel,
+    "dome": DomeCap,
+    "cylinder": CylinderSection,
 }
 """Names of the built-in parts and the surface each builds (in its own surface frame)."""
 
@@ -31,9 +38,11 @@ def default_placement(robot_name: str) -> tuple[float, float, float]:
 
 
 def builtin_surface(name: str) -> HeightSurface:
-    """The surface of built-in part ``name``; ``ValueError`` naming the built-in parts."""
+    """The surface of built-in part ``name``; ``UnknownPartError`` (a ``ValueError``) naming
+    the built-in parts."""
     if name not in BUILTIN_PARTS:
-        raise ValueError(f"unknown built-in part {name!r}; built-in parts: {sorted(BUILTIN_PARTS)}")
+        raise UnknownPartError(name, f"unknown built-in part; built-in parts: "
+                                     f"{sorted(BUILTIN_PARTS)}")
     return BUILTIN_PARTS[name]()
 
 
