@@ -16,7 +16,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from planners.inverse_kinematics import solve_tcp_ik
-from planners.parts import BUILTIN_PARTS, Workpiece, default_placement
+from planners.parts import Workpiece, check_robot_reach, default_placement, load_workpiece
 from planners.robot import RobotModel, load_robot
 from planners.vector3 import cross3
 from surface_finish_env import mjcf
@@ -633,16 +633,8 @@ def resolve_workpiece(config: SetupConfig) -> Workpiece:
     """The nominal part of ``config``: a ``Workpiece`` as given, a built-in part, or a file
     (``planners.parts.load_workpiece``), at ``config.placement`` (default: the robot's)."""
     if isinstance(config.workpiece, Workpiece):
+        check_robot_reach(config.workpiece, config.robot)
         return config.workpiece
-    try:
-        from planners.parts import load_workpiece
-    except ImportError:  # TODO(lead): remove once planners.parts.load_workpiece lands
-        if config.workpiece not in BUILTIN_PARTS:
-            raise
-        from planners.parts import builtin_surface
-
-        return Workpiece.placed(builtin_surface(config.workpiece), config.placement
-                                or default_placement(config.robot), name=config.workpiece)
     return load_workpiece(config.workpiece, config.placement, units=config.units,
                           approach=config.approach, robot_name=config.robot)
 
