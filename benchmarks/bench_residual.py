@@ -29,28 +29,41 @@ REPORTED = ("force_rmse_N", "force_mean_N", "path_rmse_m", "completion_rate", "r
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    from baselines.cli.common import field_default
+    from baselines.residual import ResidualSettings
+    from baselines.training import TrainingSettings
+
+    def residual(name: str):
+        return field_default(ResidualSettings, name)
+
+    def training(name: str):
+        return field_default(TrainingSettings, name)
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--algo", default="sac", help="sac | td3 | ppo")
+    p.add_argument("--algo", default=training("algo"), help="sac | td3 | ppo")
     p.add_argument("--base", nargs="+", default=["reference"],
                    help="base controller(s), trained one after the other: reference naive")
-    p.add_argument("--scenario", default="randomized")
+    p.add_argument("--scenario", default=training("scenario"))
     p.add_argument("--timesteps", type=int, default=MAX_STEPS)
-    p.add_argument("--seed", type=int, default=0, help="training seed (envs: seed + i)")
+    p.add_argument("--seed", type=int, default=training("seed"),
+                   help="training seed (envs: seed + i)")
     p.add_argument("--eval-episodes", type=int, default=10, help="held-out episodes")
     p.add_argument("--eval-seed", type=int, default=2_000_000,
-                   help="first held-out seed (training: seed..; periodic evals: 1000000..)")
-    p.add_argument("--eval-every", type=int, default=10_000)
-    p.add_argument("--learning-starts", type=int, default=5_000)
-    p.add_argument("--force-reward-scale", type=float, default=25.0,
+                   help=f"first held-out seed (training: seed..; periodic evals: "
+                        f"{training('eval_seed')}..)")
+    p.add_argument("--eval-every", type=int, default=training("eval_every_steps"))
+    p.add_argument("--learning-starts", type=int, default=training("learning_starts"))
+    p.add_argument("--force-reward-scale", type=float, default=residual("force_reward_scale"),
                    help="shaping: the env's force reward term times this (1: env reward)")
-    p.add_argument("--linear-scale", type=float, default=0.0,
-                   help="[m/s] at full residual (default 0: force-only residual; e.g. 0.005)")
-    p.add_argument("--angular-scale", type=float, default=0.0,
-                   help="[rad/s] at full residual (default 0; e.g. 0.05)")
-    p.add_argument("--force-offset-time-constant", type=float, default=0.3,
+    p.add_argument("--linear-scale", type=float, default=residual("linear_scale_mps"),
+                   help="[m/s] at full residual (0: force-only residual; e.g. 0.005)")
+    p.add_argument("--angular-scale", type=float, default=residual("angular_scale_rad_s"),
+                   help="[rad/s] at full residual (0: none; e.g. 0.05)")
+    p.add_argument("--force-offset-time-constant", type=float,
+                   default=residual("force_offset_time_constant_s"),
                    help="[s] low-pass of the force offset towards the agent's target")
-    p.add_argument("--gamma", type=float, default=0.99, help="discount factor")
-    p.add_argument("--periodic-eval-episodes", type=int, default=10)
+    p.add_argument("--gamma", type=float, default=training("gamma"), help="discount factor")
+    p.add_argument("--periodic-eval-episodes", type=int, default=training("eval_episodes"))
     p.add_argument("--select", choices=["best", "final"], default="best",
                    help="score DIR/best (lowest periodic-eval force RMSE) or the final model")
     p.add_argument("--out", default="/tmp/bench_residual", help="one sub-directory per base")
