@@ -41,9 +41,10 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   Tool orientation between waypoints is not constrained (as in the paper).
 - **Objective (eq. 11)** min T_f = Σ_p n_p Δt_p.
 - **Initial guess (Sec. 7).** Clamped cubic spline (zero end velocity) through the waypoints,
-  knot times ∝ the TCP chord lengths and then scaled uniformly so that it respects the q̇, q̈ and
+  knot times ∝ the TCP chord lengths (twice that on the first and last stage, which start and
+  end at rest) and then scaled uniformly so that it respects the q̇, q̈ and
   torque limits; Hermite–Simpson is exact on a cubic, so the guess satisfies every defect.
-  v_d starts at the guess's mean TCP speed on the speed-constrained points.
+  v_d starts at the guess's mean TCP speed on the speed-constrained and ramp points.
 
 Derivatives are exact (CasADi, first and second order); IPOPT with MUMPS. The NLP is an MX
 graph of a handful of SX functions ``map``-ed over all intervals and points.
@@ -326,7 +327,8 @@ def _check_rest_gravity(robot: RobotModel, waypoints: np.ndarray, tau_max: np.nd
 
 def spline_guess(robot: RobotModel, waypoints: np.ndarray, tau_max: np.ndarray,
                  samples_per_stage: int = 20) -> SplineGuess:
-    """Clamped cubic spline through ``waypoints`` with knot intervals ∝ TCP chord length, its
+    """Clamped cubic spline through ``waypoints`` with knot intervals ∝ TCP chord length (×2 on
+    the two end stages when there are more than two), its
     time scaled uniformly (bisection on the scale) so that q̇, q̈ and |τ| ≤ ``tau_max`` hold at
     ``samples_per_stage`` samples per stage (where the rest torque allows it)."""
     data = robot.new_data()

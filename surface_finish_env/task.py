@@ -31,7 +31,8 @@ def waypoint_curve_path(
     points_world: np.ndarray, tool_axes_world: np.ndarray, speed_mps: float
 ) -> ArcLengthPath:
     """Algorithm 1 on the waypoints' TCP positions [m] with their tool axes, at ``speed_mps``
-    [m/s]: 20 equal arc-length segments per waypoint interval (the paper's 880 for 44)."""
+    [m/s]: 20 equal arc-length segments per waypoint interval (860 for 44 waypoints;
+    the paper says 880)."""
     return ArcLengthPath.from_points(points_world, speed_mps, 20 * (len(points_world) - 1),
                                      tool_axes_world)
 
