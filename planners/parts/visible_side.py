@@ -2,8 +2,8 @@
 
 Rays along −z of the surface frame, one per node of a grid over the mesh's footprint (node
 spacing ``MeshSampling.spacing_m``; nodes at cell centres, so no ray grazes a wall on the
-footprint's bounding box), keep their first hits (trimesh's ray queries, Embree when
-``embreex`` is installed). The hit face gives the height exactly (its plane, in float64) and
+footprint's bounding box), keep their first hits (a rasterization of the faces on the
+node grid, ``_first_hits``). The hit face gives the height exactly (its plane, in float64) and
 the slope. A node is *bad* where its face is steeper than ``max_slope_rad`` or where the
 height jumps to its neighbour by more than the two faces' slopes explain (a step, a wall the
 rays slip past, the rim of an overhang): bad nodes connected to the footprint's outside or
@@ -78,32 +78,56 @@ def _node_axis(low: float, high: float, spacing: float) -> np.ndarray:
     return low + (np.arange(n) + 0.5) * (high - low) / n
 
 
-def _first_hits(vertices: np.ndarray, faces: np.ndarray, X: np.ndarray, Y: np.ndarray,
+def _first_hits(vertices: np.ndarray, faces: np.ndarray, x: np.ndarray, y: np.ndarray,
                 count_every: int | None) -> tuple[np.ndarray, np.ndarray | None]:
-    """Per node the first hit's face (-1: none); with ``count_every``, also the number of
-    distinct crossings of the rays of every ``count_every``-th node along x and y."""
-    import trimesh  # see mesh_file
+    """Per node of the grid (``x`` (nx,), ``y`` (ny,), evenly spaced) the face of the first hit
+    of a ray along −z (-1: none); with ``count_every``, also the number of distinct crossings
+    (heights) of the rays of every ``count_every``-th node along x and y.
 
-    mesh = trimesh.Trimesh(vertices, faces, process=False)
-    top = float(vertices[:, 2].max()) + 1.0
-
-    def rays(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        origins = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, top)])
-        return origins, np.tile([0.0, 0.0, -1.0], (x.size, 1))
-
-    face = np.asarray(mesh.ray.intersects_first(*rays(X, Y)), dtype=np.int64).reshape(X.shape)
+    Rays along −z through a regular grid are a rasterization: each face's x-y bounding box
+    gives, by arithmetic, the nodes it may cover, and a barycentric test (inclusive to 1e-12,
+    so a ray through a shared edge hits both faces, never neither) keeps those it does, with
+    the height of the face's plane there. Faces seen edge-on (vertical walls) cover no node.
+    """
+    tri = vertices[faces]  # (F, 3, 3)
+    x0, dx, y0, dy = float(x[0]), float(x[1] - x[0]), float(y[0]), float(y[1] - y[0])
+    lo, hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
+    ix_lo = np.maximum(np.ceil((lo[:, 0] - x0) / dx - 1e-9), 0).astype(np.int64)
+    ix_hi = np.minimum(np.floor((hi[:, 0] - x0) / dx + 1e-9), x.size - 1).astype(np.int64)
+    iy_lo = np.maximum(np.ceil((lo[:, 1] - y0) / dy - 1e-9), 0).astype(np.int64)
+    iy_hi = np.minimum(np.floor((hi[:, 1] - y0) / dy + 1e-9), y.size - 1).astype(np.int64)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    area_scale = np.maximum(np.abs(hi - lo).max(axis=1), 1e-300) ** 2
+    wide = np.maximum(ix_hi - ix_lo + 1, 0)
+    tall = np.maximum(iy_hi - iy_lo + 1, 0)
+    counts = np.where(np.abs(det) > 1e-12 * area_scale, wide * tall, 0)
+    face = np.repeat(np.arange(len(faces)), counts)
+    offset = np.arange(face.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    ix = ix_lo[face] + offset % wide[face]
+    iy = iy_lo[face] + offset // wide[face]
+    px, py = x0 + ix * dx, y0 + iy * dy
+    af, bf, cf, df = a[face], b[face], c[face], det[face]
+    u = ((px - af[:, 0]) * (cf[:, 1] - af[:, 1]) - (cf[:, 0] - af[:, 0]) * (py - af[:, 1])) / df
+    v = ((bf[:, 0] - af[:, 0]) * (py - af[:, 1]) - (px - af[:, 0]) * (bf[:, 1] - af[:, 1])) / df
+    covered = (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1.0 + 1e-12)
+    face, node = face[covered], (iy * x.size + ix)[covered]
+    u, v = u[covered], v[covered]
+    z = af[covered, 2] + u * (bf[covered, 2] - af[covered, 2]) + v * (cf[covered, 2]
+                                                                      - af[covered, 2])
+    order = np.lexsort((z, node))  # by node, then height
+    node, face, z = node[order], face[order], z[order]
+    first = np.full(x.size * y.size, -1, dtype=np.int64)
+    last_of_node = np.ones(node.size, dtype=bool)
+    last_of_node[:-1] = node[1:] != node[:-1]
+    first[node[last_of_node]] = face[last_of_node]  # the highest hit: the first from above
+    first = first.reshape(y.size, x.size)
     if count_every is None:
-        return face, None
-    Xs, Ys = X[::count_every, ::count_every], Y[::count_every, ::count_every]
-    locations, ray, _ = mesh.ray.intersects_location(*rays(Xs, Ys), multiple_hits=True)
-    crossings = np.zeros(Xs.size, dtype=np.int64)
-    if len(ray):
-        order = np.lexsort((locations[:, 2], ray))
-        ray, z = ray[order], locations[order, 2]
-        distinct = np.ones(ray.size, dtype=bool)  # one crossing per height, not per face
-        distinct[1:] = (ray[1:] != ray[:-1]) | (np.abs(z[1:] - z[:-1]) > 1e-7)
-        np.add.at(crossings, ray[distinct], 1)
-    return face, crossings.reshape(Xs.shape)
+        return first, None
+    distinct = np.ones(node.size, dtype=bool)  # one crossing per height, not per face
+    distinct[1:] = (node[1:] != node[:-1]) | (np.abs(z[1:] - z[:-1]) > 1e-7)
+    crossings = np.bincount(node[distinct], minlength=x.size * y.size).reshape(y.size, x.size)
+    return first, crossings[::count_every, ::count_every]
 
 
 def visible_side(vertices_m: np.ndarray, faces: np.ndarray, source: str | Path, *,
@@ -123,11 +147,14 @@ def visible_side(vertices_m: np.ndarray, faces: np.ndarray, source: str | Path, 
     else:
         spacing = float(sampling.spacing_m)
     (x_lo, y_lo), (x_hi, y_hi) = vertices[:, :2].min(axis=0), vertices[:, :2].max(axis=0)
+    if not min(x_hi - x_lo, y_hi - y_lo) > 0.0:
+        raise NoVisibleSurfaceError(source, "the mesh is seen edge-on from the approach "
+                                            "direction: it covers no area across it")
     spacing = max(spacing, max(x_hi - x_lo, y_hi - y_lo) / sampling.max_nodes_per_side)
     x, y = _node_axis(x_lo, x_hi, spacing), _node_axis(y_lo, y_hi, spacing)
     dx, dy = x[1] - x[0], y[1] - y[0]
     X, Y = np.meshgrid(x, y)
-    face, crossings = _first_hits(vertices, faces, X, Y, None if solid else 4)
+    face, crossings = _first_hits(vertices, faces, x, y, None if solid else 4)
     hit = face >= 0
     if not hit.any():
         raise NoVisibleSurfaceError(source, "no face of the mesh is seen from the approach "
