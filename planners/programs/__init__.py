@@ -7,6 +7,21 @@ from planners.programs.joint_waypoints import (
     UnreachableWaypointError,
     joint_waypoints,
 )
+from planners.programs.raster import (
+    DEFAULT_CONTACT_SPOT_RADIUS_M,
+    DEFAULT_OVERLAP,
+    TURN_SHAPES,
+    EmptyRegionError,
+    RasterError,
+    RasterGeometryError,
+    RasterPath,
+    RasterPattern,
+    RasterWaypoints,
+    StepOverError,
+    UnreachablePassError,
+    raster_path,
+    raster_waypoints,
+)
 from planners.programs.weave import (
     DEFAULT_WAYPOINT_COUNT,
     WeavePattern,
@@ -15,13 +30,26 @@ from planners.programs.weave import (
 )
 
 __all__ = [
+    "DEFAULT_CONTACT_SPOT_RADIUS_M",
+    "DEFAULT_OVERLAP",
     "DEFAULT_SEED_Q",
     "DEFAULT_WAYPOINT_COUNT",
+    "TURN_SHAPES",
+    "EmptyRegionError",
     "FinishingPath",
     "JointWaypoints",
+    "RasterError",
+    "RasterGeometryError",
+    "RasterPath",
+    "RasterPattern",
+    "RasterWaypoints",
+    "StepOverError",
+    "UnreachablePassError",
     "UnreachableWaypointError",
     "WeavePattern",
     "joint_waypoints",
+    "raster_path",
+    "raster_waypoints",
     "weave_path",
     "weave_waypoints",
 ]

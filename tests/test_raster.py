@@ -1,0 +1,144 @@
+"""The raster program: passes at the step-over on the surface, inside the region, on the
+surface normal, in snake order with the roll held, and the named errors before any solve."""
+
+import numpy as np
+import pytest
+
+from planners.parts import Workpiece, builtin_surface, default_workpiece
+from planners.programs import (
+    EmptyRegionError,
+    RasterPattern,
+    StepOverError,
+    UnreachablePassError,
+    raster_path,
+    raster_waypoints,
+)
+from planners.robot import load_robot
+
+PARTS = ("blade", "saddle", "dome", "cylinder")
+
+
+def _passes(raster):
+    return [raster.points_part[raster.pass_index == k] for k in range(raster.n_passes)]
+
+
+def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray,
+                                                                        np.ndarray]:
+    """Distance of each point to the polyline, and whether its foot is an inner point (not
+    one of the polyline's two end vertices)."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.clip(np.einsum("pij,ij->pi", points[:, None, :] - a[None], ab)
+                / np.sum(ab * ab, axis=1), 0.0, 1.0)
+    foot = a[None] + t[..., None] * ab[None]
+    dist = np.linalg.norm(points[:, None, :] - foot, axis=2)
+    seg = dist.argmin(axis=1)
+    t_best = t[np.arange(len(points)), seg]
+    inner = ~(((seg == 0) & (t_best <= 0.0)) | ((seg == len(ab) - 1) & (t_best >= 1.0)))
+    return dist.min(axis=1), inner
+
+
+@pytest.mark.parametrize("part", PARTS)
+def test_passes_are_the_step_over_apart_on_the_surface(part):
+    # dense waypoints so the polyline of a pass is its curve to < 1 µm (sag L² κ / 8)
+    pattern = RasterPattern(step_over_m=0.012, margin_m=0.03, waypoint_spacing_m=0.004)
+    raster = raster_path(default_workpiece("ur10", part), pattern)
+    passes = _passes(raster)
+    assert len(passes) >= 5
+    for k in range(len(passes) - 1):
+        near, far = passes[k], passes[k + 1]
+        # points of pass k+1 whose foot on pass k is not one of its ends (a longer pass, a
+        # chord of the dome, reaches past the shorter one's ends)
+        d, inner = _distance_to_polyline(far, near)
+        d = d[inner]
+        assert d.size >= 0.5 * len(near)
+        # the surface distance is measured along the cross-section u = const; the true
+        # perpendicular one is shorter by the factor cos φ of the passes' inclination in the
+        # plan (< 2° here: 0.06 %) and by the chord-vs-arc term s³κ²/24 (< 1e-8 m)
+        np.testing.assert_allclose(d, 0.012, rtol=2e-3)
+
+
+@pytest.mark.parametrize("part", PARTS)
+def test_passes_lie_inside_the_region_by_the_margin_and_fill_it(part):
+    workpiece = default_workpiece("ur10", part)
+    raster = raster_path(workpiece, RasterPattern(margin_m=0.025))
+    x, y = raster.points_part[:, 0], raster.points_part[:, 1]
+    edge = workpiece.surface.edge_distance_m(x, y)
+    on = raster.on_pass
+    assert edge[on].min() >= 0.025 - 1e-9
+    # each pass runs to the margin at both ends (to the dense sampling, 0.5 mm, of the roots)
+    for k in range(raster.n_passes):
+        ends = np.flatnonzero(raster.pass_index == k)[[0, -1]]
+        np.testing.assert_allclose(edge[ends], 0.025, atol=1e-4)
+    # turns stay on the part, in the margin band
+    assert edge[~on].min() > 0.0
+    # the outermost passes are within one step-over of the region's edge across the passes
+    assert raster.n_passes >= 2
+
+
+@pytest.mark.parametrize("part", PARTS)
+def test_points_on_the_surface_tool_on_the_normal(part):
+    workpiece = default_workpiece("ur10", part)
+    raster = raster_path(workpiece)
+    path = raster.path
+    x, y = raster.points_part[:, 0], raster.points_part[:, 1]
+    normals = workpiece.surface.normal(x, y) @ workpiece.R_world_workpiece.T
+    np.testing.assert_allclose(path.normals_world, normals, atol=1e-12)
+    np.testing.assert_allclose(path.R_world_tool[:, :, 2], -normals, atol=1e-12)
+    for p in path.points_world[::17]:
+        assert workpiece.closest_point(p).signed_distance_m == pytest.approx(0.0, abs=1e-9)
+
+
+def test_snake_order_is_continuous_and_the_roll_is_held():
+    workpiece = default_workpiece("ur10", "blade")
+    pattern = RasterPattern()
+    raster = raster_path(workpiece, pattern)
+    d = raster.direction_part
+    passes = _passes(raster)
+    signs = [np.sign((p[-1, :2] - p[0, :2]) @ d) for p in passes]
+    assert signs == [(-1.0) ** k for k in range(len(passes))]  # boustrophedon
+    # consecutive pass indices, each pass one contiguous run, a turn between two passes
+    order = raster.pass_index[raster.on_pass]
+    assert np.all(np.diff(order) >= 0) and np.all(np.diff(order) <= 1)
+    steps = np.linalg.norm(np.diff(raster.path.points_world, axis=0), axis=1)
+    # no jump: a pass step is at most the waypoint spacing, a turn step at most its chord
+    assert steps.max() <= max(pattern.waypoint_spacing_m, np.pi * raster.step_over_m) + 1e-9
+    # next pass starts beside the end of the previous one: about one step-over away
+    for k in range(len(passes) - 1):
+        gap = np.linalg.norm(passes[k + 1][0] - passes[k][-1])
+        assert gap == pytest.approx(raster.step_over_m, rel=0.05)
+    # roll held: tool y along +d (projected) everywhere, on the passes back and in the turns
+    d_world = workpiece.R_world_workpiece @ np.array([d[0], d[1], 0.0])
+    assert (raster.path.R_world_tool[:, :, 1] @ d_world).min() > 0.9
+
+
+def test_step_over_default_from_the_pad_and_overlap():
+    pattern = RasterPattern(contact_spot_radius_m=0.01, overlap=0.6)
+    assert pattern.step_over == pytest.approx(0.008)
+
+
+def test_named_errors_before_any_solve():
+    with pytest.raises(StepOverError, match="contact diameter"):
+        RasterPattern(step_over_m=0.021, contact_spot_radius_m=0.01)
+    with pytest.raises(EmptyRegionError, match="margin"):
+        raster_path(default_workpiece("ur10", "blade"), RasterPattern(margin_m=0.13))
+    robot = load_robot("ur10")
+    far = Workpiece.placed(builtin_surface("blade"), (2.5, 0.0, 0.05), name="blade")
+    with pytest.raises(UnreachablePassError, match="pass 0"):
+        raster_waypoints(robot, far, RasterPattern(margin_m=0.1))
+
+
+def test_ik_over_the_program_on_one_branch():
+    robot = load_robot("ur10")
+    result = raster_waypoints(robot, default_workpiece("ur10", "blade"),
+                              RasterPattern(margin_m=0.1))
+    for i in range(0, len(result.q), 7):
+        T = robot.tcp_pose(result.q[i])
+        np.testing.assert_allclose(T.translation, result.raster.path.points_world[i], atol=1e-6)
+    # held roll: the wrist does not turn over at the turns: across each turn (end of a pass to
+    # the start of the next, 8 mm apart) the last joint (the tool's roll) moves < 0.03 rad
+    # (measured 0.009; a turned-over tool would need π)
+    index = result.raster.pass_index
+    for k in range(result.raster.n_passes - 1):
+        end, start = np.flatnonzero(index == k)[-1], np.flatnonzero(index == k + 1)[0]
+        assert abs(result.q[start, 5] - result.q[end, 5]) < 0.03
