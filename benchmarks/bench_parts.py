@@ -143,14 +143,15 @@ def step_rates(source, steps: int) -> dict[str, float]:
                    task="spline").unwrapped
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
-    t0 = time.perf_counter()
-    done = 0
-    while done < steps:
+    done, elapsed = 0, 0.0
+    while done < steps:  # only the steps are timed, not the resets after an episode ends
+        t0 = time.perf_counter()
         _, _, terminated, truncated, _ = env.step(action)
+        elapsed += time.perf_counter() - t0
         done += 1
         if terminated or truncated:
             env.reset(seed=0)
-    env_rate = done / (time.perf_counter() - t0)
+    env_rate = done / elapsed
     data = mujoco.MjData(env.model)
     data.qpos[:] = env.data.qpos
     n = steps * env.frame_skip
