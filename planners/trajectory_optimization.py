@@ -169,6 +169,7 @@ def plan_time_optimal(
     torque_fraction: float = 0.7,
     dt_bounds_s: tuple[float, float] = DT_BOUNDS_S,
     ramp_end_stages: bool = True,
+    constant_speed_stages: Sequence[bool] | np.ndarray | None = None,
     path_tolerance_m: float | None = 1e-3,
     exact_hessian: bool = True,
     tolerance: float = 1e-8,
@@ -189,6 +190,11 @@ def plan_time_optimal(
         torque_fraction: usable share of the URDF effort limits (paper: 0.7).
         dt_bounds_s: bounds on every Δt_p [s].
         ramp_end_stages: first/last stage with speed ≤ v_d (default) instead of = v_d.
+        constant_speed_stages: ``None`` (default): the speed = v_d on every interior stage (as
+            ``ramp_end_stages`` says). Else one bool per stage: ‖J_v q̇‖ = v_d at every grid
+            point of a ``True`` stage (its boundary nodes included, the two rest nodes and,
+            with ``ramp_end_stages``, the first and last stage excepted), ≤ v_d on the others
+            (a raster's passes at v_d, its turns free below it).
         path_tolerance_m: max TCP distance from the waypoint curve at grid points and
             midpoints [m]; ``None`` disables the constraint.
         exact_hessian: exact Hessian of the Lagrangian, else IPOPT's limited-memory BFGS.
@@ -229,6 +235,8 @@ def plan_time_optimal(
     guess = spline_guess(robot, waypoints, tau_max)
     layout = _make_layout(robot.nq, intervals)
     constrained, ramp = _speed_masks(layout, ramp_end_stages)
+    if constant_speed_stages is not None:
+        constrained, ramp = _stage_speed_masks(layout, constant_speed_stages, ramp_end_stages)
     points_tcp = np.array([robot.tcp_pose(q).translation for q in waypoints])
     curve = waypoint_curve(points_tcp)
     use_jit = (compiler_available() and layout.n_grid >= _JIT_MIN_GRID) if jit is None \
@@ -563,6 +571,30 @@ def _speed_masks(layout: _Layout, ramp_end_stages: bool) -> tuple[np.ndarray, np
             constrained[layout.waypoint_index[1]:layout.waypoint_index[-2] + 1] = True
         ramp[1:k - 1] = ~constrained[1:k - 1]
     if not constrained.any():  # no constant-speed stage: v_d is not defined by the NLP
+        ramp[:] = False
+    return constrained, ramp
+
+
+def _stage_speed_masks(layout: _Layout, stages: Sequence[bool] | np.ndarray,
+                       ramp_end_stages: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Grid masks from a per-stage flag (``plan_time_optimal``'s ``constant_speed_stages``):
+    speed = v_d on the grid points of flagged stages, ≤ v_d on every other point but the two
+    rest nodes."""
+    flags = np.asarray(stages)
+    if flags.shape != (layout.n_stages,) or flags.dtype != bool:
+        raise PlanningError(f"constant_speed_stages must be {layout.n_stages} bools (one per "
+                            f"stage), got {np.shape(flags)} of {flags.dtype}")
+    flags = flags.copy()
+    if ramp_end_stages:
+        flags[[0, -1]] = False
+    k = layout.n_grid
+    constrained = np.zeros(k, dtype=bool)
+    for p in np.flatnonzero(flags):
+        constrained[layout.waypoint_index[p]:layout.waypoint_index[p + 1] + 1] = True
+    constrained[[0, k - 1]] = False  # rest
+    ramp = np.zeros(k, dtype=bool)
+    ramp[1:k - 1] = ~constrained[1:k - 1]
+    if not constrained.any():
         ramp[:] = False
     return constrained, ramp
 

@@ -142,3 +142,31 @@ def test_ik_over_the_program_on_one_branch():
     for k in range(result.raster.n_passes - 1):
         end, start = np.flatnonzero(index == k)[-1], np.flatnonzero(index == k + 1)[0]
         assert abs(result.q[start, 5] - result.q[end, 5]) < 0.03
+
+
+def test_constant_speed_on_the_passes_only():
+    """``plan_time_optimal(constant_speed_stages=...)``: ‖J_v q̇‖ = v_d on every grid point of a
+    pass stage (to the solver's tolerance), ≤ v_d in the turns, which it takes slower."""
+    from planners.trajectory_optimization import plan_time_optimal
+
+    robot = load_robot("ur10")
+    # two passes across the blade's narrowest region, 3 waypoints each, one turn of 5
+    program = raster_waypoints(robot, default_workpiece("ur10", "blade"),
+                               RasterPattern(margin_m=0.1155, waypoint_spacing_m=0.2,
+                                             direction_rad=0.5 * np.pi, turn_waypoints=3))
+    stages = program.raster.stage_on_pass()
+    assert program.raster.n_passes == 2 and stages.sum() >= 2 and (~stages).sum() >= 2
+    traj = plan_time_optimal(robot, program.q, intervals_per_stage=4,
+                             constant_speed_stages=stages)
+    speed, wi = traj.tcp_speed_grid_mps, traj.waypoint_index
+    on = np.zeros(speed.size, bool)
+    for p in np.flatnonzero(stages[1:-1]) + 1:  # the end stages ramp from and to rest
+        on[wi[p]:wi[p + 1] + 1] = True
+    assert on.any()
+    np.testing.assert_array_equal(traj.speed_constrained, on)
+    np.testing.assert_allclose(speed[on], traj.speed_mps, rtol=1e-6)
+    assert speed.max() <= traj.speed_mps * (1 + 1e-6)
+    turn_points = np.zeros(speed.size, bool)
+    for p in np.flatnonzero(~stages):
+        turn_points[wi[p] + 1:wi[p + 1]] = True
+    assert speed[turn_points].min() < 0.9 * traj.speed_mps  # the turn is taken slower
