@@ -622,8 +622,9 @@ def _ipopt_options(exact_hessian: bool, tolerance: float, max_iterations: int,
         "ipopt.tol": tolerance,
         "ipopt.constr_viol_tol": tolerance,
         "ipopt.max_iter": max_iterations,
-        # adaptive: 52 iterations on the UR10 blade (44 waypoints), 43 on the UR5 blade,
-        # against 64 and 57 with the monotone strategy (measured)
+        # adaptive: fewer iterations than monotone on both blade tasks (measured: 58 against 67
+        # on the UR10's 44 waypoints, 63 against 87 on the UR5's 7; bench_planner.py prints
+        # the current counts)
         "ipopt.mu_strategy": "adaptive",
         "ipopt.print_level": 5 if verbose else 0,
         "ipopt.sb": "yes",

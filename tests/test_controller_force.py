@@ -1,25 +1,33 @@
 """Impedance force control (eq. 33) and the approach law, on a 1-D plant.
 
 Plant: tool depth x [m] along the tool axis (+ into the surface), ẋ follows v_f through the 6 ms
-servo lag (1 ms substeps), contact force f = k max(0, x - x_s) with k = 4000 N/m, controller at
-125 Hz. Bounds come from the linear design (force.py): first-order build-up with time constant
-1 / (k k_fp) = 0.25 s, then the PI loop with ζ ≈ 0.8.
+servo lag (1 ms substeps), contact force f = k max(0, x - x_s) with the default pad's k
+(4000 N/m), controller at the env's 125 Hz. The numbers the docstrings of force.py and
+approach.py state are derived here from ``ControllerGains()`` and checked to appear there; the
+simulated loop is then checked against them, with tolerances from what the linear design leaves
+out: the servo lag (6 ms), the controller's sample-and-hold (one 8 ms step) and the sampling of
+the force (one step).
 """
 
 from __future__ import annotations
 
-from math import exp
+from math import atan, degrees, exp, sqrt
 
 import numpy as np
 import pytest
+from scipy import signal
 
-from planners.controller.approach import approach_speed
+from planners.controller import approach, force
+from planners.controller.approach import approach_speed, landing_time_s
 from planners.controller.force import ImpedanceForceControl
 from planners.controller.gains import ControllerGains
+from planners.robot import ToolSpec
+from surface_finish_env.config import SetupConfig
 
-K_PAD = 4000.0  # [N/m]
-DT = 0.008  # [s]
-F_D = 10.0  # [N]
+K_PAD = ToolSpec().pad_stiffness_N_per_m  # [N/m], the default pad
+DT = 1.0 / SetupConfig().control_rate_hz  # [s], the env's control period
+F_D = SetupConfig().force_target_N  # [N]
+LAG = 0.006  # [s], servo lag of the plant
 
 
 def make_loop(gains: ControllerGains = ControllerGains()) -> ImpedanceForceControl:  # noqa: B008
@@ -27,7 +35,7 @@ def make_loop(gains: ControllerGains = ControllerGains()) -> ImpedanceForceContr
                                  gains.force_integral_band_N)
 
 
-def run_plant(loop, duration, x0=0.0, surface_velocity=0.0, lag=0.006):
+def run_plant(loop, duration, x0=0.0, surface_velocity=0.0, lag=LAG):
     """Force at each control step; the surface moves toward the tool at ``surface_velocity``."""
     x, v, x_s = x0, 0.0, 0.0
     h = DT / 8
@@ -53,25 +61,63 @@ def test_signs():
     assert loop.update(F_D, True, DT) == 0.0
 
 
-def test_design_loop_gain_well_below_one():
+def design(g: ControllerGains = ControllerGains()) -> dict[str, float]:  # noqa: B008
+    """The linear design of force.py's docstring, from the gains and the default pad."""
+    kp, kd = K_PAD * g.k_fp, K_PAD * g.k_fd
+    w_n = sqrt(kd)
+    # crossover of the open loop k (k_fp s + k_fd) / s²: ω⁴ = kp² ω² + kd²
+    w_c = sqrt((kp * kp + sqrt(kp**4 + 4.0 * kd * kd)) / 2.0)
+    _, y = signal.step(signal.lti([kp, kd], [1.0, kp, kd]), T=np.linspace(0.0, 3.0, 30001))
+    return {"tau_s": 1.0 / kp, "loop_gain": kp * DT, "w_n": w_n, "zeta": kp / (2.0 * w_n),
+            "zero": g.k_fd / g.k_fp, "w_c": w_c, "phase_margin_deg": degrees(atan(kp * w_c / kd)),
+            "overshoot_unbanded": float(y.max()) - 1.0}
+
+
+def test_force_docstring_numbers_are_the_defaults():
+    """Each number force.py states, recomputed from ControllerGains() and the default pad."""
+    d = design()
     g = ControllerGains()
-    assert g.k_fp * K_PAD * DT < 0.2  # discrete loop gain (gains.py): 0.13
-    zeta = g.k_fp * K_PAD / (2.0 * np.sqrt(K_PAD * g.k_fd))
-    assert 0.7 <= zeta <= 1.0
+    for text in (f"= {d['tau_s'] * 1e3:.1f} ms", f"= {d['loop_gain']:.3f}",
+                 f"= {d['w_n']:.1f} rad/s", f"= {d['zeta']:.2f}", f"= {d['zero']:.0f} 1/s",
+                 f"k_fp = {g.k_fp:.0e} (m/s)/N", f"k_fd = {g.k_fd:.0e} (m/s)/(N s)",
+                 f"crosses over at {d['w_c']:.1f} rad/s with {d['phase_margin_deg']:.0f}°",
+                 f"overshoots ({d['overshoot_unbanded'] * 100:.0f} %",
+                 f"v / k_fp ({0.002 / g.k_fp:.1f} N for 2 mm/s)",
+                 f"({g.force_integral_band_N:.0f} N by"):
+        assert text.replace("e-0", "e-") in force.__doc__, text
+    assert d["loop_gain"] < 1.0  # the sampled P loop's monotone limit
+    # the ~18 ms of lag, hold and delay cost less phase than the margin
+    assert degrees(d["w_c"] * (LAG + DT / 2 + DT)) == pytest.approx(17.0, abs=0.5)
 
 
 def test_converges_to_target_without_overshoot():
     forces = run_plant(make_loop(), 4.0)
     t = np.arange(len(forces)) * DT
-    assert np.max(forces) < 1.05 * F_D  # band-limited integral: < 5 % overshoot (3.6 %)
+    assert np.max(forces) < 1.05 * F_D  # band-limited integral: < 5 % overshoot (force.py)
     assert np.all(np.abs(forces[t > 2.5] - F_D) < 0.05)
-    # build-up at the P time constant 1 / (k k_fp) = 62.5 ms: 63 % after ~63 ms (+ lags)
+
+
+def test_build_up_at_the_p_time_constant():
+    """The band keeps the integral off below f_d - 2 N > 0.63 f_d, so the build-up is the P
+    loop's: 63 % after τ = 1 / (k k_fp), late by up to the lag, one hold and one sample."""
+    forces = run_plant(make_loop(), 1.0)
+    t = np.arange(len(forces)) * DT
     i = int(np.argmax(forces >= 0.63 * F_D))
-    assert 0.05 <= t[i] <= 0.12
+    assert abs(t[i] - design()["tau_s"]) <= LAG + 2 * DT
+
+
+def test_unbanded_integral_overshoots_as_the_linear_model():
+    """Why the band exists: integrating during the build-up overshoots as the continuous PI
+    model predicts (16 %); the lag and hold add a little (bound: 2 points)."""
+    forces = run_plant(make_loop(ControllerGains(force_integral_band_N=1e9)), 4.0)
+    overshoot = np.max(forces) / F_D - 1.0
+    assert overshoot == pytest.approx(design()["overshoot_unbanded"], abs=0.02)
+    assert overshoot > 0.05  # the banded loop's bound would not hold without the band
 
 
 def test_integral_removes_steady_error_under_constant_normal_velocity():
-    """A surface approaching at 2 mm/s: P alone leaves f_e = v / k_fp; the integral removes it."""
+    """A surface approaching at 2 mm/s: P alone leaves f_e = v / k_fp; the integral removes it.
+    (rel 2 %: the lag adds v τ k of force, 0.05 N.)"""
     g = ControllerGains()
     forces = run_plant(make_loop(), 8.0, surface_velocity=0.002)
     assert abs(forces[-1] - F_D) < 0.05
@@ -114,3 +160,53 @@ def test_approach_law():
         g.landing_speed_mps + g.approach_gain * (0.005 - g.approach_margin_m))
     assert v(1.0) == g.approach_speed_max_mps
     assert v(0.0) * 3 < g.k_fp * F_D  # 3x gentler than the force loop alone
+
+
+def run_landing(gains, height_m, approach_law=True):
+    """From ``height_m`` above the part (planned = real surface): the approach law out of
+    contact (or eq. 33 alone), eq. 33 in contact. (contact time [s], tool speed then [m/s])."""
+    loop = make_loop(gains)
+    x, v = -height_m, 0.0
+    h = DT / 8
+    alpha = 1.0 - exp(-h / LAG)
+    t = 0.0
+    for _ in range(int(round(5.0 / DT))):
+        f = K_PAD * max(0.0, x)
+        if approach_law and f <= 0.0:
+            v_cmd = approach_speed(-x, gains.landing_speed_mps, gains.approach_gain,
+                                   gains.approach_margin_m, gains.approach_speed_max_mps)
+        else:
+            v_cmd = loop.update(f, f > 0.0, DT)
+        for _ in range(8):
+            v += alpha * (v_cmd - v)
+            x += v * h
+            t += h
+            if x >= 0.0:
+                return t, v
+    raise AssertionError("no contact within 5 s")
+
+
+def test_landing_speed_and_time_are_the_docstrings():
+    """approach.py: from 10 mm the tool lands at v_land after landing_time_s (1.2 s); eq. 33
+    alone hits at k_fp f_d (40 mm/s) after 0.25 s. The landing speed is exact to the lag's
+    residual (v_land is held for d_m / v_land = 0.33 s >> 6 ms). The times are exact laws in
+    continuous time; the lag delays the tool (<= 6 ms) and the sample-and-hold of a falling
+    command speeds it (<= one step): |error| <= lag + one step."""
+    g = ControllerGains()
+    height = 0.010
+    expected_t = landing_time_s(height, g.landing_speed_mps, g.approach_gain,
+                                g.approach_margin_m, g.approach_speed_max_mps)
+    t, v = run_landing(g, height)
+    assert v == pytest.approx(g.landing_speed_mps, rel=1e-6)
+    assert abs(t - expected_t) <= LAG + DT
+    v_free = g.k_fp * F_D
+    t_free, v_hit = run_landing(g, height, approach_law=False)
+    assert v_hit == pytest.approx(v_free, rel=1e-3)  # the lag settles within 0.25 s / 6 ms
+    assert abs(t_free - height / v_free) <= LAG + DT
+    for text in (f"v_land = {g.landing_speed_mps * 1e3:.0f} mm/s",
+                 f"v_max = {g.approach_speed_max_mps * 1e3:.0f} mm/s",
+                 f"k_a = {g.approach_gain:.1f} 1/s", f"d_m = {g.approach_margin_m * 1e3:.0f} mm",
+                 f"at {g.landing_speed_mps * 1e3:.0f} mm/s about {expected_t:.1f} s",
+                 f"take {height / v_free:.2f} s and hit at {v_free * 1e3:.0f} mm/s",
+                 f"k_fp f_d ({v_free * 1e3:.0f} mm/s"):
+        assert text in approach.__doc__, text

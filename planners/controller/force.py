@@ -7,26 +7,32 @@ its Z axis [m/s] (positive into the surface). Out of contact the integrator is f
 (conditional integration): there is no force to regulate, and a winding integrator would make
 the tool hit the surface at a growing speed.
 
-Gain design (defaults in ``ControllerGains``). In contact f_c = k_c (x - x_s), x the TCP depth
-along Z and k_c ≈ 4000 N/m (the pad; the arm in series is far stiffer), and the joint-velocity
-servo makes ẋ ≈ v_f (lag τ ≈ 5-9 ms). Then
+Gain design (defaults in ``ControllerGains``; ``tests/test_controller_force.py`` derives every
+number below from those defaults and checks it on a simulated loop). In contact
+f_c = k_c (x - x_s), x the TCP depth along Z and k_c the pad's stiffness (``ToolSpec``:
+4000 N/m; the arm in series is far stiffer), and the joint-velocity servo makes ẋ ≈ v_f (lag
+τ ≈ 5-9 ms). Then
 
-    ḟ_e = k_c v_f = -k_c k_fp f_e - k_c k_fd ∫ f_e dt,   s² + k_c k_fp s + k_c k_fd = 0.
+    ḟ_e = k_c v_f = -k_c k_fp f_e - k_c k_fd ∫ f_e dt,   s² + k_c k_fp s + k_c k_fd = 0,
 
-k_fp = 1e-3 (m/s)/N gives k_c k_fp = 4 1/s (0.25 s time constant). At 125 Hz the discrete loop
-gain k_c k_fp dt = 0.032 is far below 1 (the monotone limit; 2 is the stability limit), and the
-phase lost at the 4 rad/s crossover to the servo lag, the sample-and-hold and a one-step delay is
-about 4·(0.006 + 0.004 + 0.008) ≈ 0.07 rad: well damped, with margin for a pad 10x stiffer
-(loop gain 0.32) and for slower dynamics of a softer one. ζ = k_c k_fp / (2 √(k_c k_fd)) = 0.8
-gives k_fd = k_c k_fp² / (4 ζ²) ≈ 1.6e-3 (m/s)/(N s), ω_n ≈ 2.5 rad/s. The integral removes the
-steady force error of a constant normal-velocity disturbance (a workpiece tilted against the
-plan, traversed at constant speed), which P alone leaves at v / k_fp (2 N for 2 mm/s).
+    time constant of the P loop   1 / (k_c k_fp)               = 62.5 ms,
+    discrete loop gain            k_c k_fp dt  (dt = 1/125 s)   = 0.128,
+    natural frequency             ω_n = √(k_c k_fd)             = 8.9 rad/s,
+    damping ratio                 ζ = k_c k_fp / (2 ω_n)        = 0.89,
+    integral zero                 k_fd / k_fp                   = 5 1/s,
 
-Landing: PI on this integrating plant has a zero at k_fd / k_fp below ω_n, so an integrator that
-runs during the build-up from 0 N overshoots (19 % with these gains on the UR10 harness) and
-then creeps back over ~k_fp / k_fd. The integral therefore runs only while
-|f_e| <= ``integral_band_N`` (2 N by default): the build-up is the P loop's monotone first-order
-rise, and the PI loop takes over near the target (overshoot 3.6 % in test_controller_force.py).
+for k_fp = 4e-3 (m/s)/N, k_fd = 2e-2 (m/s)/(N s). The loop gain is well below 1 (the monotone
+limit of the sampled P loop; 2 is its stability limit). The open loop k_c (k_fp s + k_fd) / s²
+crosses over at 16.7 rad/s with 73° of phase margin; the ~18 ms of servo lag, sample-and-hold
+and one-step delay take about 17° of it. The integral removes the steady force error of a
+constant normal-velocity disturbance (a workpiece tilted against the plan, traversed at constant
+speed), which P alone leaves at v / k_fp (0.5 N for 2 mm/s).
+
+Landing: PI on this integrating plant has its zero k_fd / k_fp below ω_n, so an integrator that
+runs during the build-up from 0 N overshoots (16 % in the continuous model above) and then
+creeps back. The integral therefore runs only while |f_e| <= ``integral_band_N`` (2 N by
+default): the build-up is the P loop's monotone first-order rise, and the PI loop takes over
+near the target (overshoot below 5 %).
 """
 
 from __future__ import annotations
