@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -25,13 +26,23 @@ class PathProjection:
     distance_m: float  # |p - P̄(s̄_c)| [m]
 
 
+class _Table(NamedTuple):
+    """The path sampled at about 0.5 mm of arc length (``ArcLengthPath.project``)."""
+
+    s: np.ndarray  # s̄ of the samples [s]
+    points: np.ndarray  # P̄ at the samples [m]
+    chords: np.ndarray  # differences of consecutive points [m]
+    inv_len2: np.ndarray  # 1 / |chord|^2 [1/m^2]
+    tangents: np.ndarray  # unit tangents
+
+
 class _ScalarTable(NamedTuple):
-    s: list  # s̄ of the dense samples [s]
-    points: list  # P̄ at the samples [m]
-    chords: list  # differences of consecutive points [m]
-    inv_len2: list  # 1 / |chord|^2 [1/m^2]
-    tangents: list  # unit tangents
-    axes: list | None  # desired tool axes
+    """``_Table`` as Python lists, for plain-float arithmetic."""
+
+    s: list
+    points: list
+    chords: list
+    tangents: list
 
 
 @dataclass(frozen=True)
@@ -133,84 +144,25 @@ class ArcLengthPath:
         a = self.tool_axis_spline(self._clip(scaled_arc_length))
         return a / np.linalg.norm(a, axis=-1, keepdims=True)
 
-    def project(
-        self,
-        p_world: np.ndarray,
-        scaled_arc_length_hint: float | None = None,
-        window_s: float | None = None,
-    ) -> PathProjection:
-        """Closest path point to ``p_world`` (eq. 20).
+    def project(self, p_world: np.ndarray) -> PathProjection:
+        """Closest point of the whole path to ``p_world`` (eq. 20 without a hint).
 
-        The search is limited to ``[hint - window_s, hint + window_s]`` (default: 0.05 m of arc
-        length) around ``scaled_arc_length_hint``, the arc length already travelled, so that a
-        path passing near itself cannot make the reference jump. Without a hint the whole path
-        is searched. The path is tabulated at 0.5 mm; the nearest chord's foot point is
-        corrected for the tangent's turning (``_refined``), leaving the chord's sagitta
-        (< 1 µm for radii of curvature > 3 cm) as the error.
+        The start of tracking (and a check for tests and the planner): the controllers and the
+        env track with ``planners.controller.converging_path.project_onto_path``, which searches
+        a window around the arc length already travelled and starts from this at reset. The
+        path is tabulated at 0.5 mm; the nearest chord's foot point is corrected for the
+        tangent's turning (``_refined``), leaving the chord's sagitta (< 1 µm for radii of
+        curvature > 3 cm) as the error.
         """
         p = np.asarray(p_world, dtype=float)
-        n = len(self._table()[0])
-        if scaled_arc_length_hint is None:
-            return self._project_between(p, 0, n - 1)
-        w = 0.05 / self.speed_mps if window_s is None else float(window_s)
-        return self._project_near(p, float(scaled_arc_length_hint), w)
-
-    def frame_at(self, scaled_arc_length: float) -> tuple[np.ndarray, np.ndarray | None]:
-        """Unit tangent and desired tool axis at s̄, from the dense table (linear
-        interpolation at 0.5 mm: direction error < 1e-6 rad for curvatures below 10 1/m).
-        The axis is None when the path carries none. Faster than ``unit_tangent``."""
-        table = self._scalar_table()
-        s_table, tangents, axes = table.s, table.tangents, table.axes
-        u = min(max(scaled_arc_length / s_table[1], 0.0), len(s_table) - 1.000001)
-        i = int(u)
-        f = u - i
-        (ax, ay, az), (bx, by, bz) = tangents[i], tangents[i + 1]
-        tx, ty, tz = ax + f * (bx - ax), ay + f * (by - ay), az + f * (bz - az)
-        inv = 1.0 / math.sqrt(tx * tx + ty * ty + tz * tz)
-        tangent = np.array([tx * inv, ty * inv, tz * inv])
-        if axes is None:
-            return tangent, None
-        (ax, ay, az), (bx, by, bz) = axes[i], axes[i + 1]
-        tx, ty, tz = ax + f * (bx - ax), ay + f * (by - ay), az + f * (bz - az)
-        inv = 1.0 / math.sqrt(tx * tx + ty * ty + tz * tz)
-        return tangent, np.array([tx * inv, ty * inv, tz * inv])
-
-    def _project_near(self, p: np.ndarray, s_hint: float, window_s: float) -> PathProjection:
-        """Projection by walking the table's chords from the hint while the distance drops,
-        at most ``window_s`` either way (plain floats: a few chords per call)."""
-        table = self._scalar_table()
-        s_table, points, chords, inv_len2 = table.s, table.points, table.chords, table.inv_len2
-        last = len(s_table) - 2
-        step = s_table[1]
-        px, py, pz = p.tolist()
-
-        def chord_distance(j: int) -> tuple[float, float]:
-            (ax, ay, az), (dx, dy, dz) = points[j], chords[j]
-            t = ((px - ax) * dx + (py - ay) * dy + (pz - az) * dz) * inv_len2[j]
-            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-            ex, ey, ez = ax + t * dx - px, ay + t * dy - py, az + t * dz - pz
-            return ex * ex + ey * ey + ez * ez, t
-
-        i = min(max(int(s_hint / step), 0), last)
-        reach = max(1, int(window_s / step))
-        best_d2, best_t = chord_distance(i)
-        best = i
-        for direction in (1, -1):
-            j = i + direction
-            while 0 <= j <= last and abs(j - i) <= reach:
-                d2, t = chord_distance(j)
-                if d2 >= best_d2:
-                    break
-                best, best_d2, best_t = j, d2, t
-                j += direction
-        return self._refined(p, best, best_t)
+        return self._project_between(p, 0, len(self._table.s) - 1)
 
     def _refined(self, p: np.ndarray, j: int, t: float) -> PathProjection:
         """Foot point on chord ``j`` at parameter ``t``, corrected for the turning of the
         tangent along the chord: one Newton step on (p - P(t)) . T(t) = 0 with P and T
         interpolated linearly. Without it the chord foot is off by ~ d kappa h / 2 for a point
         at distance d (8 µm at d = 4 mm, kappa = 9 1/m); with it, by O(d kappa^2 h^2)."""
-        table = self._scalar_table()
+        table = self._scalar_table
         px, py, pz = p.tolist()
         last = len(table.chords) - 1
         for _ in range(3):  # the corrected foot may lie on a neighbouring chord
@@ -236,24 +188,21 @@ class ArcLengthPath:
         s = table.s[j] + t * (table.s[j + 1] - table.s[j])
         return PathProjection(s, np.array([fx, fy, fz]), math.sqrt(ex * ex + ey * ey + ez * ez))
 
+    @cached_property
     def _scalar_table(self) -> _ScalarTable:
-        """The dense table as Python lists, for the scalar fast paths."""
-        cache = self.__dict__.get("_scalar_cache")
-        if cache is None:
-            s, points, tangents, axes = self._table()
-            chords, inv_len2 = self._chords()
-            cache = _ScalarTable(s.tolist(), points.tolist(), chords.tolist(), inv_len2.tolist(),
-                                 tangents.tolist(), None if axes is None else axes.tolist())
-            object.__setattr__(self, "_scalar_cache", cache)
-        return cache
+        """The dense table as Python lists, for the scalar ``_refined`` (built on first use;
+        ``cached_property`` stores it in the instance ``__dict__``, which a frozen dataclass
+        still has, so the path's fields stay immutable)."""
+        table = self._table
+        return _ScalarTable(table.s.tolist(), table.points.tolist(), table.chords.tolist(),
+                            table.tangents.tolist())
 
     def _project_between(self, p: np.ndarray, lo: int, hi: int) -> PathProjection:
         """Exact projection of ``p`` on the chords of the table between indices lo and hi."""
-        s_table, p_table = self._table()[:2]
-        chords, inv_len2 = self._chords()
-        seg_a = p_table[lo:hi]
-        seg_d = chords[lo:hi]
-        t = ((p - seg_a) * seg_d).sum(axis=1) * inv_len2[lo:hi]
+        table = self._table
+        seg_a = table.points[lo:hi]
+        seg_d = table.chords[lo:hi]
+        t = ((p - seg_a) * seg_d).sum(axis=1) * table.inv_len2[lo:hi]
         np.clip(t, 0.0, 1.0, out=t)
         foot = seg_a + t[:, None] * seg_d
         diff = foot - p
@@ -261,25 +210,16 @@ class ArcLengthPath:
         k = int(d2.argmin())
         return self._refined(p, lo + k, float(t[k]))
 
-    def _chords(self) -> tuple[np.ndarray, np.ndarray]:
-        cache = self.__dict__.get("_chord_cache")
-        if cache is None:
-            chords = np.diff(self._table()[1], axis=0)
-            cache = (chords, 1.0 / (chords * chords).sum(axis=1))
-            object.__setattr__(self, "_chord_cache", cache)
-        return cache
-
-    def _table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-        """Dense samples (s̄, P̄(s̄), unit tangent, tool axis) at about 0.5 mm of arc length,
-        built on first use."""
-        table = self.__dict__.get("_table_cache")
-        if table is None:
-            n = max(2, int(np.ceil(self.length_m / 0.0005)) + 1)
-            s = np.linspace(0.0, self.duration_s, n)
-            axes = None if self.tool_axis_spline is None else self.tool_axis(s)
-            table = (s, self.position_spline(s), self.unit_tangent(s), axes)
-            object.__setattr__(self, "_table_cache", table)
-        return table
+    @cached_property
+    def _table(self) -> _Table:
+        """Dense samples (s̄, P̄(s̄), unit tangent) at about 0.5 mm of arc length with their
+        chords, built on first use."""
+        n = max(2, int(np.ceil(self.length_m / 0.0005)) + 1)
+        s = np.linspace(0.0, self.duration_s, n)
+        points = self.position_spline(s)
+        chords = np.diff(points, axis=0)
+        return _Table(s, points, chords, 1.0 / (chords * chords).sum(axis=1),
+                      self.unit_tangent(s))
 
     def _clip(self, s: np.ndarray | float) -> np.ndarray:
         return np.clip(s, 0.0, self.duration_s)

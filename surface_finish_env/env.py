@@ -15,6 +15,8 @@ import pinocchio as pin
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from planners.controller.converging_path import project_onto_path
+from planners.controller.path_evaluator import PathEvaluator
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import Workpiece, check_robot_reach, default_placement, load_workpiece
 from planners.robot import RobotModel, load_robot
@@ -242,6 +244,7 @@ class SurfaceFinishEnv(gym.Env):
         self._R_world_sensor = self.data.site_xmat[self._site_sensor].reshape(3, 3)
         self._pad_velocity6 = np.zeros(6)
         self._duration_s = self.task.path.duration_s
+        self._path_evaluator = PathEvaluator(self.task.path)  # eq. 20 (_update_path_state)
         self._finished_length_per_s_bar = self.task.path.speed_mps / self.task.path.length_m
         self._s_bar: float | None = None  # None until reset
 
@@ -514,23 +517,24 @@ class SurfaceFinishEnv(gym.Env):
         the physics here.
         """
         d = self.data
-        path = self.task.path
         tip = d.site_xpos[self._site_tip].copy()
         guess = None if self._surface is None else self._surface.chord_span_m
         self._surface = self.workpiece.closest_point(tip, guess)
-        window = None if self._s_bar is None else 0.005 / path.speed_mps
-        proj = path.project(tip, self._s_bar, window)
-        self._s_bar = proj.scaled_arc_length
-        tangent, axis = path.frame_at(self._s_bar)
+        # Eq. 20, the controllers' projection with the same window (PROJECTION_WINDOW_M), from
+        # the s̄_c of the last step (the whole path at reset).
+        ev = self._path_evaluator
+        self._s_bar, p = ev.sample_floats(project_onto_path(ev, tip, self._s_bar))
         nx, ny, nz = self._surface.normal_world.tolist()
-        ax, ay, az = (-nx, -ny, -nz) if axis is None else axis.tolist()
-        tx, ty, tz = tangent.tolist()
+        ax, ay, az = ((-nx, -ny, -nz) if not ev.has_tool_axis
+                      else ev.tool_axis_floats(self._s_bar))
+        tx, ty, tz = p[3], p[4], p[5]  # dP̄/ds̄: along the tangent, normalized below
         # Path frame: x along the tangent, z along the desired tool axis, y = z × x.
         sx, sy, sz = ay * tz - az * ty, az * tx - ax * tz, ax * ty - ay * tx
         inv = 1.0 / math.sqrt(sx * sx + sy * sy + sz * sz)
         sx, sy, sz = sx * inv, sy * inv, sz * inv
         tx, ty, tz = sy * az - sz * ay, sz * ax - sx * az, sx * ay - sy * ax
-        ex, ey, ez = (tip - proj.point_world).tolist()
+        px, py, pz = tip.tolist()
+        ex, ey, ez = px - p[0], py - p[1], pz - p[2]
         self._tip_world = tip  # a fresh copy each step: safe to hand out in info
         self._error_path = np.array([ex * tx + ey * ty + ez * tz, ex * sx + ey * sy + ez * sz,
                                      ex * ax + ey * ay + ez * az])

@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 GRAVITY_MPS2 = 9.81
+"""|g| [m/s²] of the simulated world: ``mjcf.build_model`` sets the model's gravity to -z at this
+magnitude, and the sensor compensation below uses the same (Pinocchio's default, which the
+planner uses, is also 9.81; test_env.py checks all three agree)."""
 
 
 def compensated_normal_force(
@@ -16,7 +19,7 @@ def compensated_normal_force(
     frame (z = tool axis, towards the part). The tool's balance,
     f_flange + m g + f_contact = m a, gives with a ≈ 0 (static compensation, as on a real
     robot): f_contact = -f_flange - m g. Pressing means f_contact points along -z, so the
-    normal force is f_flange_z + m (g_world . z_site) = f_z - m 9.81 R[2, 2].
+    normal force is f_flange_z + m (g_world . z_site) = f_z - m |g| R[2, 2].
     """
     return float(sensor_force_site[2] - tool_mass_kg * GRAVITY_MPS2 * R_world_site[2, 2])
 

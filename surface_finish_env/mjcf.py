@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from planners.parts import Workpiece
 from planners.robot import ARM_JOINT_NAMES, RobotModel, ur_description_dir
+from surface_finish_env.force_sensing import GRAVITY_MPS2
 
 SERVO_BANDWIDTH_RAD_S = 150.0
 """Bandwidth of each joint's position servo (critically damped): ~7 ms to track a velocity."""
@@ -125,7 +126,7 @@ def build_model(
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.gravity = [0.0, 0.0, -9.81]
+    spec.option.gravity = [0.0, 0.0, -GRAVITY_MPS2]
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480
 

@@ -19,6 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from planners.cartesian_path import ArcLengthPath
+from planners.controller.converging_path import project_onto_path
+from planners.controller.path_evaluator import PathEvaluator
 from planners.robot import RobotModel, load_robot
 
 DT = 0.008  # control period [s] (125 Hz)
@@ -178,11 +180,11 @@ def lateral_errors(path: ArcLengthPath, p_world: np.ndarray) -> np.ndarray:
 
     The component along the tool axis is the pad compression (the force loop's business)."""
     out = np.empty(len(p_world))
+    evaluator = PathEvaluator(path)
     hint = None
     for i, p in enumerate(p_world):
-        proj = path.project(p, hint)
-        hint = proj.scaled_arc_length
+        hint = project_onto_path(evaluator, p, hint)
         n = path.tool_axis(hint)
-        dc = p - proj.point_world
+        dc = p - path.position(hint)
         out[i] = np.linalg.norm(dc - (dc @ n) * n)
     return out

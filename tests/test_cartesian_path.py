@@ -1,4 +1,6 @@
-"""Arc-length path (Algorithm 1): speed, projection, frames, bad input."""
+"""Arc-length path (Algorithm 1): speed, whole-path projection, bad input."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -41,16 +43,17 @@ def test_projection_of_normal_offset_returns_foot_point(path, s_bar, offset):
     normal = np.cross(tangent, [0.0, 0.0, 1.0])
     normal /= np.linalg.norm(normal)
     query = foot + offset * normal
-    for hint in (None, s_bar - 0.05, s_bar + 0.05):
-        result = path.project(query, hint)
-        # chord tabulation at 0.5 mm: sagitta h^2 / (8 R) < 1e-6 m for R = 0.1 m
-        np.testing.assert_allclose(result.point_world, foot, atol=2e-6)
-        assert result.scaled_arc_length == pytest.approx(s_bar, abs=2e-6 / 0.15 * 10)
-        assert result.distance_m == pytest.approx(offset, abs=1e-6)
+    result = path.project(query)
+    # chord tabulation at 0.5 mm: sagitta h^2 / (8 R) < 1e-6 m for R = 0.1 m
+    np.testing.assert_allclose(result.point_world, foot, atol=2e-6)
+    assert result.scaled_arc_length == pytest.approx(s_bar, abs=2e-6 / 0.15 * 10)
+    assert result.distance_m == pytest.approx(offset, abs=1e-6)
 
 
-def test_projection_window_disambiguates_by_travelled_arc_length():
-    # A path that comes back near itself: a hairpin. The query is near both legs.
+def test_whole_path_projection_finds_the_nearer_leg():
+    # A path that comes back near itself: a hairpin. The query is near both legs; without a
+    # hint (the windowed projection is tested in test_controller_converging_path.py) the
+    # nearer one wins.
     leg1 = np.stack([np.linspace(0.0, 0.2, 30), np.zeros(30), np.zeros(30)], axis=1)
     turn = np.stack([0.2 + 0.005 * np.sin(np.linspace(0, np.pi, 12)),
                      0.005 - 0.005 * np.cos(np.linspace(0, np.pi, 12)), np.zeros(12)], axis=1)
@@ -58,17 +61,16 @@ def test_projection_window_disambiguates_by_travelled_arc_length():
     pts = np.concatenate([leg1[:-1], turn, leg2[1:]])
     path = ArcLengthPath.from_points(pts, 0.1)
     query = np.array([0.1, 0.006, 0.0])  # 4 mm from leg 2, 6 mm from leg 1
-    first_leg = path.project(query, scaled_arc_length_hint=1.0, window_s=0.3)
-    assert first_leg.point_world[1] == pytest.approx(0.0, abs=1e-4)
     global_best = path.project(query)
     assert global_best.point_world[1] == pytest.approx(0.01, abs=1e-4)
 
 
-def test_frame_at_matches_spline(path):
-    for s_bar in np.linspace(0.0, path.duration_s, 13):
-        tangent, axis = path.frame_at(float(s_bar))
-        np.testing.assert_allclose(tangent, path.unit_tangent(s_bar), atol=1e-5)
-        np.testing.assert_allclose(axis, path.tool_axis(s_bar), atol=1e-9)
+def test_table_is_built_once_and_the_path_stays_frozen(path):
+    """The projection table is a cached property: one build per path, the fields immutable."""
+    assert path._table is path._table
+    assert path._scalar_table is path._scalar_table
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        path.speed_mps = 1.0
 
 
 @pytest.mark.parametrize(

@@ -15,6 +15,7 @@ from controller_harness import Surface, weave_path
 
 from planners.cartesian_path import ArcLengthPath
 from planners.controller.converging_path import (
+    PROJECTION_WINDOW_M,
     converging_path_curvature,
     converging_path_point,
     converging_path_state,
@@ -22,6 +23,7 @@ from planners.controller.converging_path import (
     distance_vector,
     project_onto_path,
 )
+from planners.controller.gains import ControllerGains
 from planners.controller.path_evaluator import PathEvaluator
 
 BETA = -2.5  # [1/s]
@@ -42,6 +44,7 @@ def test_evaluator_matches_spline(path):
                                    rtol=0, atol=1e-11)
         axis = ev.tool_axis(s)
         np.testing.assert_allclose(axis.axis_world, path.tool_axis(s), atol=1e-14)
+        np.testing.assert_allclose(ev.tool_axis_floats(s), path.tool_axis(s), atol=1e-14)
     # dn/ds̄ against a central difference of the normalized axis spline
     h = 1e-6
     for s in (0.7, 2.9, 5.1):
@@ -54,8 +57,8 @@ def test_local_projection_matches_global(path):
     rng = np.random.default_rng(0)
     for s in rng.uniform(0.2, path.duration_s - 0.2, 20):
         p = path.position(s) + rng.normal(scale=0.003, size=3)
-        reference = project_onto_path(path, p)
-        local = ev.project_local(p, s + rng.uniform(-0.05, 0.05), window_s=0.2)
+        reference = path.project(p)
+        local = project_onto_path(ev, p, s + rng.uniform(-0.05, 0.05), window_s=0.2)
         assert abs(local - reference.scaled_arc_length) < 2e-5
         assert abs(np.linalg.norm(p - path.position(local)) - reference.distance_m) < 1e-6
         # first-order optimality: DC normal to the tangent
@@ -75,13 +78,23 @@ def test_projection_disambiguated_by_travelled_arc_length():
     ev = PathEvaluator(path)
     p = np.array([0.85, 0.0035, 0.1])  # closer to the return leg (2.5 mm) than the outward leg
     s_out = 0.05 / 0.05  # the outward leg passes x = 0.85 at s = 0.05 m
-    global_s = project_onto_path(path, p).scaled_arc_length
+    global_s = project_onto_path(ev, p)
     assert global_s > path.duration_s / 2  # unhinted: the nearer return leg
-    local = ev.project_local(p, s_out, window_s=0.2)
+    assert abs(global_s - path.project(p).scaled_arc_length) < 2e-5  # polished table search
+    local = project_onto_path(ev, p, s_out, window_s=0.2)
     assert abs(path.position(local)[1]) < 1e-6  # hinted: stays on the outward leg (y = 0)
     assert abs(local - s_out) < 1e-3
-    hinted = project_onto_path(path, p, s_out, 0.2).scaled_arc_length
-    assert abs(hinted - local) < 2e-5
+
+
+def test_one_projection_window_default(path):
+    """The window is one parameter: the controllers' default and ``project_onto_path``'s. A tool
+    30 mm ahead of the hint is followed by exactly the window's arc length per call."""
+    assert ControllerGains().projection_window_m == PROJECTION_WINDOW_M
+    ev = PathEvaluator(path)
+    s_c = 2.0
+    ahead = path.position(s_c + 0.030 / path.speed_mps)
+    step_s = project_onto_path(ev, ahead, s_c) - s_c
+    assert step_s == pytest.approx(PROJECTION_WINDOW_M / path.speed_mps, rel=1e-12)
 
 
 def test_converging_path_passes_through_tool_and_decays(path):
@@ -137,4 +150,4 @@ def test_invalid_inputs(path):
     with pytest.raises(ValueError, match="finite"):
         distance_vector(np.array([np.nan, 0, 0]), np.zeros(3))
     with pytest.raises(ValueError, match="finite"):
-        project_onto_path(path, np.array([0.8, np.inf, 0.1]))
+        project_onto_path(PathEvaluator(path), np.array([0.8, np.inf, 0.1]))

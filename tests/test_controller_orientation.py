@@ -21,7 +21,6 @@ from planners.controller.orientation import (
     DirectionAngles,
     OrientationFeedforward,
     OrientationPID,
-    axis_angle,
     base_angular_velocity,
     direction_from_angles,
     orientation_feedforward,
@@ -78,15 +77,17 @@ def test_base_angular_velocity_turns_direction_at_u():
                                    atol=1e-8)
 
 
-def test_axis_angle_and_tool_frame():
+def test_tool_frame_angular_velocity():
+    """Eq. 31: ω_ee is ω_b = ŵ w_θ expressed in the tool frame: same rate, rotated back by R."""
     omega = np.array([0.1, -0.2, 0.3])
-    aa = axis_angle(omega)
-    assert aa.rate == pytest.approx(np.linalg.norm(omega))
-    np.testing.assert_allclose(aa.axis_world * aa.rate, omega, atol=1e-16)
-    assert axis_angle(np.zeros(3)).rate == 0.0
     c, s = np.cos(0.4), np.sin(0.4)
     R_world_tool = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    np.testing.assert_allclose(R_world_tool @ tool_angular_velocity(R_world_tool, omega), omega)
+    omega_tool = tool_angular_velocity(R_world_tool, omega)
+    np.testing.assert_allclose(R_world_tool @ omega_tool, omega, atol=1e-16)
+    assert np.linalg.norm(omega_tool) == pytest.approx(np.linalg.norm(omega), rel=1e-15)
+    # a rotation of 0.4 rad about world z: the tool sees ω's xy part turned by -0.4 rad
+    np.testing.assert_allclose(omega_tool, [c * 0.1 + s * -0.2, -s * 0.1 + c * -0.2, 0.3],
+                               atol=1e-16)
 
 
 def test_feedforward_is_rate_along_converging_path(path):

@@ -109,6 +109,42 @@ def test_travel_waits_for_contact_then_ramps_to_v_d(path, cls):
     assert speed(0.0, False) == pytest.approx(SPEED * (1 - DT / gains.travel_ramp_s), rel=1e-6)
 
 
+@pytest.mark.parametrize("cls", [PathFollowingController, NaiveController])
+def test_controllers_call_the_named_equations(path, monkeypatch, cls):
+    """One implementation per equation: a step of each controller goes through the functions
+    named for eqs. 20-23 and 31 (converging_path.py, orientation.py), not copies of them."""
+    from planners.controller import base, converging_path, naive, path_following
+
+    calls = []
+
+    def spy(module, name):
+        original = getattr(module, name)
+
+        def wrapped(*args, **kwargs):
+            calls.append(name)
+            return original(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, wrapped)
+
+    for name in ("project_onto_path", "distance_vector", "converging_path_tangent",
+                 "converging_path_curvature"):
+        spy(converging_path, name)
+    for module in (base, naive, path_following):
+        for name in ("project_onto_path", "distance_vector", "tool_angular_velocity"):
+            if hasattr(module, name):
+                spy(module, name)
+    q = start_configuration(path, s=2.0)
+    controller = cls(robot(), path)
+    controller.reset(q)
+    assert calls == ["project_onto_path"]  # eq. 20 on the whole path
+    calls.clear()
+    controller.command(q, F_D, True, DT)
+    expected = {"project_onto_path", "distance_vector", "tool_angular_velocity"}
+    if cls is PathFollowingController:
+        expected |= {"converging_path_tangent", "converging_path_curvature"}
+    assert set(calls) == expected
+
+
 def test_input_checks(path):
     rob = robot()
     controller = PathFollowingController(rob, path)

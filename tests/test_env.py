@@ -302,3 +302,40 @@ def test_rgb_array_render_shows_the_scene(camera):
         env.step(action)
     assert np.abs(env.render().astype(float) - first).mean() > 1.0
     env.close()
+
+
+def test_path_state_uses_the_controllers_projection():
+    """Eq. 20 has one implementation: the env's s̄_c is ``project_onto_path`` from the last s̄_c
+    with the controllers' default window, and the path error is the pad tip's distance to
+    P̄(s̄_c) on the spline (to rounding, 1e-12 m)."""
+    from planners.controller.converging_path import project_onto_path
+    from planners.controller.gains import ControllerGains
+    from planners.controller.path_evaluator import PathEvaluator
+
+    env = SurfaceFinishEnv()
+    obs, info = env.reset(seed=0)
+    path = env.task.path
+    evaluator = PathEvaluator(path)
+    window_s = ControllerGains().projection_window_m / path.speed_mps
+    assert info["scaled_arc_length_s"] == project_onto_path(evaluator, info["pad_tip_world_m"])
+    tracker = SimpleTracker(env)
+    for _ in range(100):
+        s_before = info["scaled_arc_length_s"]
+        obs, _, terminated, truncated, info = env.step(tracker(obs))
+        assert not (terminated or truncated)
+        tip = info["pad_tip_world_m"]
+        assert info["scaled_arc_length_s"] == project_onto_path(evaluator, tip, s_before,
+                                                                window_s)
+        assert info["path_error_m"] == pytest.approx(
+            np.linalg.norm(tip - path.position(info["scaled_arc_length_s"])), abs=1e-12)
+    assert info["scaled_arc_length_s"] > 0.5  # it travelled: the hint moved along the path
+
+
+def test_one_gravity_for_physics_sensor_and_planner(env):
+    """The MuJoCo model, the F/T compensation and the Pinocchio model (torques, planning) use one
+    gravity: a mismatch would leave m Δg of tool weight in every force reading."""
+    from surface_finish_env.force_sensing import GRAVITY_MPS2
+
+    np.testing.assert_array_equal(env.unwrapped.model.opt.gravity, [0.0, 0.0, -GRAVITY_MPS2])
+    np.testing.assert_array_equal(env.unwrapped.robot.model.gravity.linear,
+                                  [0.0, 0.0, -GRAVITY_MPS2])

@@ -104,7 +104,7 @@ def test_cartesian_path_projection_of_normal_offsets(trajectory, robot):
         tangent = path.unit_tangent(s_bar)
         normal = np.cross(tangent, path.tool_axis(s_bar))
         normal /= np.linalg.norm(normal)
-        proj = path.project(path.position(s_bar) + 1e-3 * normal, scaled_arc_length_hint=s_bar)
+        proj = path.project(path.position(s_bar) + 1e-3 * normal)
         np.testing.assert_allclose(proj.point_world, path.position(s_bar), atol=1e-5)
         assert proj.distance_m == pytest.approx(1e-3, abs=1e-5)
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
 from planners.controller.command import ControlCommand
+from planners.controller.converging_path import project_onto_path
 from planners.controller.force import ImpedanceForceControl
 from planners.controller.gains import ControllerGains
 from planners.controller.joint_velocity import joint_velocity_command, tool_twist
@@ -59,13 +60,12 @@ class PathControllerBase:
         return self._scaled_arc_length
 
     def reset(self, q: np.ndarray) -> None:
-        """Start at ``q`` [rad]: s̄_c from the TCP projected on the whole path (eq. 20),
-        polished on the spline; integrators and the travel gate at zero."""
+        """Start at ``q`` [rad]: s̄_c from the TCP projected on the whole path (eq. 20,
+        ``project_onto_path`` without a hint); integrators and the travel gate at zero."""
         q = checked_configuration(q, self.robot.nq)
         state = tcp_state(self.robot, self._data, q)
-        coarse = self.path.project(state.p_world).scaled_arc_length
-        self._scaled_arc_length = self._evaluator.project_local(
-            state.p_world, coarse, self._window_s)
+        self._scaled_arc_length = project_onto_path(self._evaluator, state.p_world, None,
+                                                    self._window_s)
         self._force.reset()
         self._travel.reset()
         self._done = False

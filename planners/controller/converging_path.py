@@ -7,26 +7,41 @@ advances s̄ at 1 s/s, so β_s is a rate in [1/s] and DC decays like exp(β_s t)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import isfinite
 
 import numpy as np
 
-from planners.cartesian_path import ArcLengthPath, PathProjection
+from planners.cartesian_path import ArcLengthPath
 from planners.controller.path_evaluator import PathEvaluator
+
+PROJECTION_WINDOW_M = 0.01
+"""Arc length [m] searched each side of the last s̄_c by the tracking projection (eq. 20): the
+default of ``ControllerGains.projection_window_m`` and the env's path state. Far more than one
+control step's travel (2 mm at 0.26 m/s and 125 Hz), far less than the gap between the passes of
+a weave."""
 
 
 def project_onto_path(
-    path: ArcLengthPath,
+    evaluator: PathEvaluator,
     p_world: np.ndarray,
     scaled_arc_length_hint: float | None = None,
     window_s: float | None = None,
-) -> PathProjection:
-    """Reference p_d = P̄(s̄_c) for the tool position ``p_world`` [m] (eq. 20).
+) -> float:
+    """s̄_c [s] of the reference p_d = P̄(s̄_c) for the tool position ``p_world`` [m] (eq. 20).
 
-    With ``scaled_arc_length_hint`` (the s̄ already travelled [s]) only ``hint ± window_s`` is
-    searched, which disambiguates paths that pass near themselves; without it, the whole path.
+    With ``scaled_arc_length_hint`` (the s̄ already travelled [s]) only ``hint ± window_s``
+    (default ``PROJECTION_WINDOW_M / v_d``) is searched, by Newton on the spline
+    (``PathEvaluator.project_local``), so the reference cannot jump to another pass of a path
+    that comes near itself. Without it (at the start) the whole path is searched on a 0.5 mm
+    table (``ArcLengthPath.project``) and the result polished the same way. The one projection
+    of the project: the controllers' and the env's path state both call it.
     """
-    p = _finite_vector(p_world, "p_world")
-    return path.project(p, scaled_arc_length_hint, window_s)
+    if window_s is None:
+        window_s = PROJECTION_WINDOW_M / evaluator.path.speed_mps
+    if scaled_arc_length_hint is None:
+        p = _finite_vector(p_world, "p_world")
+        scaled_arc_length_hint = evaluator.path.project(p).scaled_arc_length
+    return evaluator.project_local(p_world, scaled_arc_length_hint, window_s)
 
 
 def distance_vector(p_current_world: np.ndarray, p_reference_world: np.ndarray) -> np.ndarray:
@@ -85,37 +100,43 @@ def converging_path_state(
     beta_s: float,
     normal_world: np.ndarray | None = None,
 ) -> ConvergingPathState:
-    """Eqs. 20-23 in one pass with the fast evaluator (the controller's per-step call).
+    """Eqs. 20-23 at the tool, the controller's per-step call: ``project_onto_path`` (eq. 20),
+    ``distance_vector`` (21), ``converging_path_tangent`` and ``converging_path_curvature`` (23).
 
     ``normal_world`` (unit, optional): the force-controlled direction (tool z). Its component of
     DC is removed before eqs. 22-23, the selection of eq. 34: the pressed tool sits f_d / k_pad
     below the planned surface, and the converging path must not steer against the force loop.
     """
-    s = evaluator.project_local(p_world, scaled_arc_length_hint, window_s)
+    s = project_onto_path(evaluator, p_world, scaled_arc_length_hint, window_s)
     s, v = evaluator.sample_floats(s)
-    dc = np.array((p_world[0] - v[0], p_world[1] - v[1], p_world[2] - v[2]))
+    reference = np.array(v[0:3])
+    dc = distance_vector(p_world, reference)
     dc_motion = dc if normal_world is None else dc - (dc @ normal_world) * normal_world
     tangent = np.array(v[3:6])
     tangent_derivative = np.array(v[6:9])
     return ConvergingPathState(
         scaled_arc_length=s,
-        reference_world=np.array(v[0:3]),
+        reference_world=reference,
         dc_world=dc,
         dc_motion_world=dc_motion,
-        tangent_world=tangent + beta_s * dc_motion,
-        curvature_world=tangent_derivative + (beta_s * beta_s) * dc_motion,
+        tangent_world=converging_path_tangent(tangent, dc_motion, beta_s),
+        curvature_world=converging_path_curvature(tangent_derivative, dc_motion, beta_s),
         path_tangent_world=tangent,
         path_tangent_derivative_world=tangent_derivative,
     )
 
 
 def _check_beta(beta_s: float) -> None:
-    if not (np.isfinite(beta_s) and beta_s < 0.0):
+    if not (isfinite(beta_s) and beta_s < 0.0):
         raise ValueError(f"beta_s must be a finite negative rate [1/s], got {beta_s}")
 
 
 def _finite_vector(v: np.ndarray, name: str) -> np.ndarray:
+    """``v`` as a float array, checked to be a finite 3-vector (plain floats: the controller
+    calls this several times per step, and ``np.all(np.isfinite(.))`` costs ~8 µs)."""
     a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be a finite 3-vector, got {v!r}")
-    return a
+    if a.shape == (3,):
+        x, y, z = a.tolist()
+        if isfinite(x) and isfinite(y) and isfinite(z):
+            return a
+    raise ValueError(f"{name} must be a finite 3-vector, got {v!r}")

@@ -5,20 +5,24 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from math import isfinite
 
+from planners.controller.converging_path import PROJECTION_WINDOW_M
+
 
 @dataclass(frozen=True)
 class ControllerGains:
     """Every gain of ``PathFollowingController`` (and the force loop shared with the baseline).
 
     Defaults: UR10, 125 Hz joint-velocity control, servo lag 5-9 ms, pad 4000 N/m, f_d = 10 N,
-    v_d ~ 0.05 m/s. Derivations are in the docstrings of the modules named per group.
+    tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.26 m/s, the
+    ``speed_mean_mps`` of ``surface-finish evaluate``). Derivations are in the docstrings of the
+    modules named per group.
     """
 
     # Converging path (converging_path.py, eqs. 22-23). s̄ is in [s], so β_s is a rate: the
     # lateral distance to the path decays like exp(β_s t). The orientation loop below is
     # critically damped at k_p / 2 = 20 rad/s, 1.7x the path's convergence, so the direction
     # of travel keeps up with the converging tangent (DC decays monotonically in the kinematic
-    # model). Tuned in the env at the planner's 0.26 m/s: lateral RMSE 0.43 mm, against
+    # model). Tuned in the env at the planner's v_d: lateral RMSE 0.43 mm, against
     # 1.6 mm at β_s = -2.5, k_p = 10; k_p x the ~7 ms servo lag stays below 0.3 rad.
     beta_s: float = -12.0  # [1/s], < 0
     # Orientation PID (orientation.py, eq. 29), j = 1 (θ) and 2 (ψ). With the feedforward the
@@ -37,19 +41,19 @@ class ControllerGains:
     k_p_axis: float = 40.0  # [1/s]
     k_i_axis: float = 400.0  # [1/s²]
     axis_integral_limit: float = 0.05  # [rad s]
-    # Impedance force control (force.py, eq. 33). With the pad's k_c = 4000 N/m the loop is
-    # f' = -k_c (k_fp f_e + k_fd ∫f_e): a force pole at k_c k_fp = 16 1/s (k_c k_fp dt = 0.13
-    # at 125 Hz, well below 1; 16 rad/s x ~20 ms of servo lag, filter and hold = 0.3 rad of
-    # phase) and an integral zero at k_fd / k_fp = 5 1/s that rejects the slow force drift of
-    # a path that is not exactly on the part (tuned in the env: 0.1 N RMSE, vs 1.1 N at
-    # k_fp = 1e-3). The integral runs only within ``force_integral_band_N`` of the target.
+    # Impedance force control (force.py, eq. 33, whose docstring derives the loop: with the
+    # pad's k_c = 4000 N/m, P time constant 1 / (k_c k_fp) = 62.5 ms, k_c k_fp dt = 0.128 at
+    # 125 Hz, ζ = 0.89, ω_n = 8.9 rad/s) and an integral zero at k_fd / k_fp = 5 1/s that
+    # rejects the slow force drift of a path that is not exactly on the part. The integral runs
+    # only within ``force_integral_band_N`` of the target.
     k_fp: float = 4e-3  # [(m/s)/N]
     k_fd: float = 2e-2  # [(m/s)/(N s)]
     force_integral_limit_N_s: float = 1.0  # |f_i| bound [N s] (k_fd f_i <= 20 mm/s)
     force_integral_band_N: float = 2.0  # integrate f_e only while |f_e| <= band [N]
-    # Approach / landing out of contact (approach.py).
+    # Approach / landing out of contact (approach.py: from 10 mm above, lands at
+    # ``landing_speed_mps`` after 1.2 s).
     landing_speed_mps: float = 3e-3  # normal speed near and below the planned surface [m/s]
-    approach_gain: float = 2.5  # [1/s], = -β_s: the converging path's decay, along the normal
+    approach_gain: float = 2.5  # k_a [1/s]: decay rate of the height above the margin
     approach_margin_m: float = 1e-3  # land at ``landing_speed_mps`` from this height [m]
     approach_speed_max_mps: float = 0.02  # [m/s]
     # Land first, then travel (travel_gate.py): the feed ramps up over ``travel_ramp_s`` once
@@ -60,7 +64,8 @@ class ControllerGains:
     lift_off_speed_mps: float = 5e-3  # [m/s]
     lift_off_height_m: float = 0.01  # above the planned surface [m]
     # Projection (eq. 20): search window of arc length each side of the last s̄_c.
-    projection_window_m: float = 0.01  # [m] (0.2 m/s for one 8 ms step is 1.6 mm)
+    # The one window of every windowed projection: the controllers' and the env's path state.
+    projection_window_m: float = PROJECTION_WINDOW_M  # [m]
     # Damped inverse (joint_velocity.py).
     sigma_threshold: float = 0.05  # σ_min below which damping starts [Jacobian units]
     damping_max: float = 0.05  # λ at σ_min = 0 [Jacobian units]

@@ -25,9 +25,14 @@ import pinocchio as pin
 from planners.cartesian_path import ArcLengthPath
 from planners.controller.base import PathControllerBase
 from planners.controller.command import ControlCommand
+from planners.controller.converging_path import distance_vector, project_onto_path
 from planners.controller.gains import ControllerGains
 from planners.controller.joint_velocity import joint_velocity_command
-from planners.controller.orientation import velocity_direction_angles, wrap_angle
+from planners.controller.orientation import (
+    tool_angular_velocity,
+    velocity_direction_angles,
+    wrap_angle,
+)
 from planners.controller.tcp_state import tcp_state
 from planners.controller.tool_axis import tool_axis_roll_error
 from planners.robot import RobotModel
@@ -78,11 +83,12 @@ class NaiveController(PathControllerBase):
         state = tcp_state(self.robot, self._data, q)
         R = state.R_world_tool
         z_tool = R[:, 2]
-        s = self._evaluator.project_local(state.p_world, self._scaled_arc_length, self._window_s)
+        s = project_onto_path(self._evaluator, state.p_world, self._scaled_arc_length,
+                              self._window_s)
         sample = self._evaluator.sample(s)
         s = sample.scaled_arc_length
         self._scaled_arc_length = s
-        dc = state.p_world - sample.position_world
+        dc = distance_vector(state.p_world, sample.position_world)
         normal_distance = -float(dc @ z_tool)
         if s >= self._evaluator.duration_s:
             self._done = True
@@ -114,7 +120,7 @@ class NaiveController(PathControllerBase):
         twist = np.empty(6)
         twist[:3] = R.T @ v_world
         twist[2] += v_f
-        twist[3:] = R.T @ omega_world
+        twist[3:] = tool_angular_velocity(R, omega_world)
         sol = joint_velocity_command(state.jacobian_tool, twist, self._limits,
                                      g.sigma_threshold, g.damping_max)
         angles = velocity_direction_angles(R[:, 1])

@@ -49,14 +49,6 @@ class OrientationInput:
     e_2: float  # ψ - ψ_d
 
 
-@dataclass(frozen=True, slots=True)
-class AxisAngleRate:
-    """Eq. 31: unit rotation axis ŵ (world) and rate w_θ = |ω_b| [rad/s]."""
-
-    axis_world: np.ndarray
-    rate: float
-
-
 def velocity_direction_angles(v_world: np.ndarray) -> DirectionAngles:
     """θ = atan2(v_y, v_x), ψ = atan2(√(v_x² + v_y²), v_z) of a world vector (eqs. 25-26)."""
     vx, vy, vz = _floats3(v_world, "v_world")
@@ -156,16 +148,13 @@ def base_angular_velocity(u_1: float, u_2: float, theta: float) -> np.ndarray:
     return np.array((-u_2 * sin(theta), u_2 * cos(theta), u_1))
 
 
-def axis_angle(omega_world: np.ndarray) -> AxisAngleRate:
-    """ŵ = ω_b / |ω_b|, w_θ = |ω_b| (eq. 31); the axis is (0, 0, 1) for ω_b = 0."""
-    w = np.asarray(omega_world, dtype=float)
-    rate = float(np.linalg.norm(w))
-    axis = w / rate if rate > 0.0 else np.array((0.0, 0.0, 1.0))
-    return AxisAngleRate(axis, rate)
-
-
 def tool_angular_velocity(R_world_tool: np.ndarray, omega_world: np.ndarray) -> np.ndarray:
-    """ω_ee = R_ee ŵ w_θ [rad/s] in the tool frame, R_ee = R_tool_world = R_world_toolᵀ (eq. 31)."""
+    """ω_ee = R_ee ŵ w_θ [rad/s] in the tool frame (eq. 31), R_ee = R_tool_world = R_world_toolᵀ.
+
+    The paper writes ω_b as the axis-angle rate ŵ w_θ (ŵ = ω_b / |ω_b|, w_θ = |ω_b|); their
+    product is ω_b itself, so the frame change is applied to ω_b directly (no division, and
+    no special case at ω_b = 0).
+    """
     return np.asarray(R_world_tool).T @ np.asarray(omega_world, dtype=float)
 
 

@@ -96,6 +96,19 @@ class PathEvaluator:
         dn = tuple((da[k] - radial * n[k]) / norm for k in range(3))
         return ToolAxisSample(np.array(n), np.array(dn))
 
+    def tool_axis_floats(self, scaled_arc_length: float) -> tuple[float, float, float]:
+        """Unit desired tool axis n_d(s̄) as three floats, without its rate (the env's path
+        frame, once per step); needs a path with tool axes."""
+        if self._axis is None:
+            raise ValueError("this path carries no tool axis (build it with tool_axes_world)")
+        i, _, h = self._locate(float(scaled_arc_length))
+        ax, bx, cx, dx, ay, by, cy, dy, az, bz, cz, dz = self._axis[i]
+        x = ((ax * h + bx) * h + cx) * h + dx
+        y = ((ay * h + by) * h + cy) * h + dy
+        z = ((az * h + bz) * h + cz) * h + dz
+        inv = 1.0 / sqrt(x * x + y * y + z * z)
+        return x * inv, y * inv, z * inv
+
     def project_local(
         self, p_world: np.ndarray, scaled_arc_length_hint: float, window_s: float
     ) -> float:

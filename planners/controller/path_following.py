@@ -35,6 +35,7 @@ from planners.controller.orientation import (
     OrientationPID,
     base_angular_velocity,
     orientation_feedforward,
+    tool_angular_velocity,
     velocity_direction_angles,
 )
 from planners.controller.tcp_state import tcp_state
@@ -136,7 +137,7 @@ class PathFollowingController(PathControllerBase):
             v_f = approach_speed(normal_distance, g.landing_speed_mps, g.approach_gain,
                                  g.approach_margin_m, g.approach_speed_max_mps)
 
-        twist = tool_twist(R.T @ omega_world, speed, v_f)
+        twist = tool_twist(tool_angular_velocity(R, omega_world), speed, v_f)  # eqs. 31-32
         solution = joint_velocity_command(
             state.jacobian_tool, twist, self._limits, g.sigma_threshold, g.damping_max)
         return ControlCommand(
