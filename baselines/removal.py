@@ -239,8 +239,8 @@ def cross_pass_cov(step_over_m: float, model: RemovalModel, samples: int = 1000)
 
 def removal_figure(removal: RemovalMap, workpiece: Workpiece, file: str,
                    path_part_m: np.ndarray | None = None, title: str = "") -> str:
-    """The depth map over the part (µm) with the region's edge and the pad's path, and the
-    histogram of depth / mean over the region; written as PNG to ``file``."""
+    """The depth map over the part (µm, or nm below 1 µm) with the region's edge and the pad's
+    path, and the histogram of depth / mean over the region; written as PNG to ``file``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -248,17 +248,18 @@ def removal_figure(removal: RemovalMap, workpiece: Workpiece, file: str,
 
     metrics = removal_metrics(removal)
     mean = metrics["removal_depth_mean_m"]
+    scale, unit = (1e9, "nm") if not (np.isfinite(mean) and mean >= 1e-6) else (1e6, "µm")
     depth_um = np.ma.masked_where(~workpiece.surface.inside(
-        *np.meshgrid(removal.x_m, removal.y_m)), removal.depth_m * 1e6)
+        *np.meshgrid(removal.x_m, removal.y_m)), removal.depth_m * scale)
     x_mm, y_mm = removal.x_m * 1e3, removal.y_m * 1e3
     span = (x_mm[-1] - x_mm[0], y_mm[-1] - y_mm[0])
     fig, (ax, hist) = plt.subplots(1, 2, figsize=(10, 6.2),
                                    gridspec_kw={"width_ratios": [max(span[0] / span[1], 0.35) * 3,
                                                                  1.6]})
-    vmax = 2.0 * mean * 1e6 if np.isfinite(mean) and mean > 0 else None
+    vmax = 2.0 * mean * scale if np.isfinite(mean) and mean > 0 else None
     mesh = ax.pcolormesh(x_mm, y_mm, depth_um, shading="nearest", cmap="viridis", vmin=0.0,
                          vmax=vmax, rasterized=True)
-    fig.colorbar(mesh, ax=ax, label="removed depth [µm]", shrink=0.85)
+    fig.colorbar(mesh, ax=ax, label=f"removed depth [{unit}]", shrink=0.85)
     ax.contour(x_mm, y_mm, removal.region_mask.astype(float), levels=[0.5], colors="w",
                linewidths=1.0, linestyles="--")
     if path_part_m is not None:

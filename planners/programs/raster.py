@@ -49,10 +49,12 @@ DEFAULT_CONTACT_SPOT_RADIUS_M = 0.01
 ≈ 8.7 mm, rounded up). The home of this default for the planners; the env's
 ``ContactParameters.contact_spot_radius_m`` is the same value."""
 
-DEFAULT_OVERLAP = 0.6
-"""Share of the contact diameter two neighbouring passes overlap: step-over = (1 − 0.6)·2a =
-0.8 a, where the cross-pass removal of a Hertzian spot varies least (CoV 0.04, against 0.21 at
-s = a; ``baselines.removal.cross_pass_cov``)."""
+DEFAULT_OVERLAP = 0.7
+"""Share of the contact diameter two neighbouring passes overlap: step-over = (1 − 0.7)·2a =
+0.6 a. The cross-pass CoV of a Hertzian spot (``baselines.removal.cross_pass_cov``) is 0.017
+there, 0.036 at 0.8 a and 0.21 at a, without feed; with the feed (v/(ωa) = 0.13 on the blade,
+the snake's passes alternating direction shift the removal to alternate sides) 0.06 at 0.6 a
+against 0.13 at 0.8 a."""
 
 TURN_SHAPES = ("semicircle", "u")
 

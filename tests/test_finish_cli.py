@@ -1,0 +1,72 @@
+"""``surface-finish finish``: bad input named before any work; a small program end to end."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.cli import main
+
+SUMMARY_KEYS = ("n_waypoints", "n_passes", "path_length_m", "speed_mps", "duration_s",
+                "turn_time_s", "plan_wall_s", "completion_rate", "force_rmse_N", "path_rmse_m",
+                "coverage_fraction", "removal_depth_mean_m", "removal_depth_cov",
+                "removed_volume_m3", "preston_coefficient")
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--step-over", "0.03"], "contact diameter"),
+    (["--margin", "0.2"], "leaves no region"),
+    (["--placement", "2.5", "0", "0.05"], "reach"),
+])
+def test_bad_input_is_one_line_exit_2_before_any_work(tmp_path, capsys, extra, message):
+    out = tmp_path / "run"
+    code = main(["finish", "--robot", "ur10", "--workpiece", "blade", "--out", str(out),
+                 *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err[-1].startswith("surface-finish finish: ") and message in err[-1]
+    assert not out.exists()  # nothing written
+
+
+def test_output_folder_checked_first(tmp_path, capsys):
+    code = main(["finish", "--out", str(tmp_path / "missing" / "run")])
+    assert code == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_small_raster_on_the_blade_end_to_end(tmp_path):
+    out = tmp_path / "run"
+    summary_file = tmp_path / "summary.json"
+    code = main(["finish", "--robot", "ur10", "--workpiece", "blade", "--placement", "0.85",
+                 "0", "0.05", "--margin", "0.108", "--waypoint-spacing", "0.1",
+                 "--intervals-per-stage", "4", "--out", str(out), "--json", str(summary_file)])
+    assert code == 0
+    summary = json.loads(summary_file.read_text())
+    for key in SUMMARY_KEYS:
+        assert key in summary
+    assert summary["n_passes"] >= 3
+    assert summary["completion_rate"] == 1.0
+    assert 0.0 < summary["turn_time_s"] < summary["duration_s"]
+    q = np.load(out / "waypoints.npy")
+    assert q.shape == (summary["n_waypoints"], 6)
+    with np.load(out / "rollout.npz") as r:
+        assert r["pad_tip_world_m"].shape == (r["time_s"].size, 3)
+        assert r["on_pass"].any() and not r["on_pass"].all()
+        assert r["in_contact"].mean() > 0.9
+    with np.load(out / "removal_map.npz") as m:
+        assert m["depth_m"].shape == (m["y_m"].size, m["x_m"].size)
+        assert np.all(np.diff(m["x_m"]) <= 1e-3 + 1e-12)
+        assert m["region_mask"].any() and (m["depth_m"] > 0).any()
+    with np.load(out / "plan.npz") as p:
+        assert p["speed_constrained"].any() and not p["speed_constrained"].all()
+    assert (out / "removal_map.png").stat().st_size > 10_000
+    # the env runs the saved program as its task
+    import gymnasium as gym
+
+    import surface_finish_env  # noqa: F401
+
+    env = gym.make("SurfaceFinish-v0", robot="ur10", workpiece="blade",
+                   task=str(out / "plan.npz"))
+    assert env.unwrapped.task.path.length_m == pytest.approx(summary["path_length_m"])
+    env.close()
