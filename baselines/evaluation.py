@@ -74,3 +74,111 @@ def evaluate_episodes(
     averaged = average_metrics(numeric)
     averaged["steps_per_s"] = total_steps / total_time
     return EvaluationResult(averaged, per_episode, logs, tips, frames)
+
+
+# --- Parallel evaluation: the same episodes spread over local processes --------------------
+
+WORKER_START_METHODS = ("spawn", "forkserver")
+"""Process start methods ``evaluate_episodes_parallel`` accepts: a forked child would inherit
+the parent's MuJoCo/OpenGL (EGL) state, so workers are started fresh."""
+
+FORKSERVER_PRELOAD = ("baselines.policy_loading", "baselines.evaluation")
+"""Modules the fork server imports before it forks the workers (no OpenGL context is made
+by importing them: the server has none to share)."""
+
+_WORKER: dict[str, Any] = {}  # in a worker process: its own (env, policy), built once
+
+
+def _init_worker(factory: Any) -> None:
+    env, policy = factory()
+    _WORKER["env"], _WORKER["policy"] = env, policy
+
+
+def _worker_episode(seed: int) -> tuple[int, EvaluationResult]:
+    """One episode on seed ``seed`` with the worker's env and policy."""
+    return seed, evaluate_episodes(_WORKER["env"], _WORKER["policy"], 1, seed)
+
+
+def merge_results(results: list[EvaluationResult]) -> EvaluationResult:
+    """One ``EvaluationResult`` from one-episode results, in the given order (seed order):
+    the averaged metrics are computed as ``evaluate_episodes`` does, so they are the serial
+    run's bit for bit; ``steps_per_s`` is total steps over the summed episode times."""
+    per_episode = [m for r in results for m in r.per_episode]
+    logs = [log for r in results for log in r.logs]
+    tips = [tip for r in results for tip in r.tip_paths_world]
+    frames = results[0].frames if results else []
+    steps, seconds = 0, 0.0
+    for r in results:  # one env step per log entry; time back from each result's rate
+        n = sum(len(log.time_s) for log in r.logs)
+        steps, seconds = steps + n, seconds + n / r.metrics["steps_per_s"]
+    numeric = [{k: v for k, v in m.items() if k != "termination_reason"} for m in per_episode]
+    averaged = average_metrics(numeric)
+    averaged["steps_per_s"] = steps / seconds
+    return EvaluationResult(averaged, per_episode, logs, tips, frames)
+
+
+def evaluate_episodes_parallel(
+    factory: Any,
+    episodes: int = 1,
+    seed: int = 0,
+    workers: int = 2,
+    progress: bool = False,
+    first_episode: tuple[SurfaceFinishEnv, Policy] | None = None,
+    record_frames_every: int = 0,
+    start_method: str | None = None,
+) -> EvaluationResult:
+    """``evaluate_episodes`` with the episodes spread over ``workers`` local processes.
+
+    ``factory()`` -> (env, policy) is called once in each worker (it must be picklable: e.g.
+    ``functools.partial(baselines.policy_loading.load_policy, spec, scenario, robot=...)``),
+    so each worker has its own env and policy; episode i runs on seed ``seed + i`` and the
+    results are merged in seed order, so the metrics are those of the serial run on the same
+    seeds (``steps_per_s`` aside, a timing). ``first_episode``: an (env, policy) of the
+    calling process that runs episode 0 here instead, while the workers run the others (for
+    frames: ``record_frames_every`` applies to it, as in ``evaluate_episodes``). Workers are
+    started with ``start_method`` (``spawn`` or ``forkserver``: never forked, see
+    ``WORKER_START_METHODS``; None: ``forkserver`` where the platform has it, which imports
+    the project once for all workers, else ``spawn``). A failure in a worker is raised here.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from tqdm.auto import tqdm
+
+    if int(workers) < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if int(episodes) < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if start_method is None:
+        start_method = ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                        else "spawn")
+    if start_method not in WORKER_START_METHODS:
+        raise ValueError(f"start_method must be one of {WORKER_START_METHODS} (a forked worker "
+                         f"would share the parent's MuJoCo/EGL state), got {start_method!r}")
+    seeds = list(range(seed, seed + episodes))
+    by_seed: dict[int, EvaluationResult] = {}
+    remote = seeds[1:] if first_episode is not None else seeds
+    bar = tqdm(total=episodes, desc="episodes", disable=not progress)
+    if remote:
+        context = multiprocessing.get_context(start_method)
+        if start_method == "forkserver":  # import once in the server, not in every worker
+            context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+        with ProcessPoolExecutor(max_workers=min(int(workers), len(remote)), mp_context=context,
+                                 initializer=_init_worker, initargs=(factory,)) as pool:
+            futures = [pool.submit(_worker_episode, s) for s in remote]
+            if first_episode is not None:
+                env, policy = first_episode
+                by_seed[seed] = evaluate_episodes(env, policy, 1, seed,
+                                                  record_frames_every=record_frames_every)
+                bar.update(1)
+            for future in as_completed(futures):
+                done_seed, result = future.result()
+                by_seed[done_seed] = result
+                bar.update(1)
+    else:  # one episode, run here
+        env, policy = first_episode
+        by_seed[seed] = evaluate_episodes(env, policy, 1, seed,
+                                          record_frames_every=record_frames_every)
+        bar.update(1)
+    bar.close()
+    return merge_results([by_seed[s] for s in seeds])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from baselines.cli.common import choices_text, fail
+from baselines.cli.common import choices_text, fail, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -33,6 +33,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="write the first episode as a video: FILE.mp4 or FILE.gif")
     p.add_argument("--camera", default="overview", choices=RENDER_CAMERAS,
                    help="camera of the video (default: overview, the arm and the part)")
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help="local processes to spread the episodes over (default: 1, serial); "
+                        "each builds its own env and policy, the results are merged in seed "
+                        "order: the metrics are the serial run's; the first episode (video, "
+                        "plots) runs in this process")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -75,8 +80,20 @@ def _evaluate(args: argparse.Namespace, env, policy, fps: float) -> int:
     from baselines.video import save_video
 
     every = max(1, round(1.0 / (env.dt * fps))) if args.video else 0
-    result = evaluate_episodes(env, policy, args.episodes, args.seed,
-                               progress=not args.no_progress, record_frames_every=every)
+    workers = min(args.workers, args.episodes)
+    if workers > 1:
+        import functools
+
+        from baselines.evaluation import evaluate_episodes_parallel
+        from baselines.policy_loading import load_policy
+
+        factory = functools.partial(load_policy, args.policy, args.scenario, robot=args.robot)
+        result = evaluate_episodes_parallel(
+            factory, args.episodes, args.seed, workers, progress=not args.no_progress,
+            first_episode=(env, policy), record_frames_every=every)
+    else:
+        result = evaluate_episodes(env, policy, args.episodes, args.seed,
+                                   progress=not args.no_progress, record_frames_every=every)
     print_metrics(result.metrics, title=f"{args.policy} on {args.scenario} ({env.robot.name}, "
                                         f"seeds {args.seed}-{args.seed + args.episodes - 1})")
     if args.json:
