@@ -59,7 +59,8 @@ def test_dwell_volume_is_the_closed_form(pressure, factor):
     expected = (factor * model.preston_coefficient_m2_per_N * force * model.spindle_speed_rad_s
                 * model.contact_spot_radius_m * steps * dt)
     # the grid's quadrature of ∫ p r dA (Σ p ΔA = F exactly): error ~ (res / a)^1.5 ≈ 0.4 %
-    assert removal.removed_volume_m3 == pytest.approx(expected, rel=6e-3)
+    # (as a ratio: pytest.approx's default abs tolerance, 1e-12, dwarfs volumes of 1e-12 m³)
+    assert removal.removed_volume_m3 / expected == pytest.approx(1.0, rel=6e-3, abs=0.0)
 
 
 def test_sliding_volume_is_force_times_distance():
@@ -73,7 +74,25 @@ def test_sliding_volume_is_force_times_distance():
     length = np.linalg.norm(tips[-1] - tips[0])
     expected = model.preston_coefficient_m2_per_N * force * length
     # exact but for the sub-sample centres' chord along the straight line (none here)
-    assert removal.removed_volume_m3 == pytest.approx(expected, rel=1e-9)
+    assert removal.removed_volume_m3 / expected == pytest.approx(1.0, rel=1e-9, abs=0.0)
+
+
+def test_sliding_depth_is_per_surface_area():
+    """Uniform pressure F / (πa²) on the *surface* (not its plan projection, an ellipse on a
+    tilted plate): a pass removes 2 k_p F / (π a) on its centre line (dwell 2a / v)."""
+    workpiece = _plate(slope=0.4)
+    model = RemovalModel(spindle_speed_rad_s=0.0, pressure="uniform", resolution_m=2.5e-4)
+    removal = RemovalMap.over(workpiece, model, margin_m=0.0)
+    steps = 200
+    tips = _line(workpiece, 0.0, -0.05, 0.05, steps)
+    accumulate_removal(removal, workpiece, tips, np.full(steps, 10.0), np.ones(steps, bool),
+                       0.008)
+    centre = removal.depth_m[np.abs(removal.y_m) < 0.02][:, np.argmin(np.abs(removal.x_m))]
+    expected = 2.0 * model.preston_coefficient_m2_per_N * 10.0 / (
+        np.pi * model.contact_spot_radius_m)
+    # the cell nearest x = 0 is 0.125 mm off the line: chord 2√(a² − x²), 1e-4 short; the
+    # spot's cells sum to F exactly; the chord's ends are cut at cell resolution (~1 %)
+    np.testing.assert_allclose(centre / expected, 1.0, rtol=0.02)
 
 
 def test_no_removal_out_of_contact():
@@ -126,7 +145,7 @@ def test_metrics_of_a_uniform_map():
     removal.depth_m[:] = 2e-6
     removal.depth_m[removal.y_m > 0.0, :] = 1e-6  # half the area at half depth
     m = removal_metrics(removal)
-    assert m["removal_depth_mean_m"] == pytest.approx(1.5e-6, rel=0.02)
+    assert m["removal_depth_mean_m"] == pytest.approx(1.5e-6, rel=0.02, abs=0.0)
     assert m["removal_depth_cov"] == pytest.approx(1.0 / 3.0, rel=0.03)
     assert m["coverage_fraction"] == 1.0  # 1 µm ≥ 50 % of 1.5 µm
     assert m["over_removed_area_m2"] == 0.0  # 2 µm < 150 % of 1.5
