@@ -42,14 +42,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from planners.parts.workpiece import Workpiece
-from planners.programs.raster import DEFAULT_CONTACT_SPOT_RADIUS_M
+from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M
+from surface_finish_env.mjcf import ContactParameters
 
 PRESSURE_DISTRIBUTIONS = ("hertz", "uniform")
 DEFAULT_PRESTON_COEFFICIENT = 1e-12
 """k_p [m²/N]: order of abrasive polishing of metals (1e-13 … 1e-11 in the literature); the map's
 shape does not depend on it, only its scale."""
-DEFAULT_SPINDLE_SPEED_RAD_S = 2.0 * math.pi * 1500.0 / 60.0
-"""ω_s (1500 rpm), as the env's ``ContactParameters.spindle_speed_rad_s``."""
+DEFAULT_SPINDLE_SPEED_RAD_S = ContactParameters().spindle_speed_rad_s
+"""ω_s [rad/s]: the env's ``ContactParameters.spindle_speed_rad_s`` (1500 rpm)."""
 
 
 @dataclass(frozen=True)

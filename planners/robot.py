@@ -59,6 +59,12 @@ def urdf_path(robot: str) -> Path:
     return ur_description_dir() / "urdf" / ROBOT_URDFS[robot]
 
 
+DEFAULT_CONTACT_SPOT_RADIUS_M = 0.01
+"""Radius a of the pad's contact spot [m] (the 15 mm spherical pad pressed 2.5 mm at 10 N:
+√(2Rδ) ≈ 8.7 mm, rounded up): the raster's default step-over and the env's
+``ContactParameters.contact_spot_radius_m`` both read it."""
+
+
 @dataclass(frozen=True)
 class ToolSpec:
     """The polishing tool on the flange: F/T sensor, spindle, and a compliant spherical pad.
@@ -70,14 +76,19 @@ class ToolSpec:
     softness. The TCP is the undeflected pad tip.
     """
 
-    spindle_length_m: float = field(default=0.15, metadata={"doc": "flange to pad centre along the tool axis [m]"})
+    spindle_length_m: float = field(default=0.15, metadata={
+        "doc": "flange to pad centre along the tool axis [m]"})
     spindle_radius_m: float = field(default=0.035, metadata={"doc": "spindle radius [m]"})
-    tool_mass_kg: float = field(default=1.0, metadata={"doc": "sensor + spindle + motor, rigid on the flange [kg]"})
+    tool_mass_kg: float = field(default=1.0, metadata={
+        "doc": "sensor + spindle + motor, rigid on the flange [kg]"})
     pad_radius_m: float = field(default=0.015, metadata={"doc": "radius of the spherical pad [m]"})
     pad_mass_kg: float = field(default=0.05, metadata={"doc": "mass of the pad on its slide [kg]"})
-    pad_stiffness_N_per_m: float = field(default=4000.0, metadata={"doc": "stiffness of the pad's compliant slide [N/m]"})
-    pad_damping_ratio: float = field(default=0.7, metadata={"doc": "damping ratio of the pad on its slide [-]"})
-    pad_travel_m: float = field(default=0.012, metadata={"doc": "slide range of the pad (compression) [m]"})
+    pad_stiffness_N_per_m: float = field(default=4000.0, metadata={
+        "doc": "stiffness of the pad's compliant slide [N/m]"})
+    pad_damping_ratio: float = field(default=0.7, metadata={
+        "doc": "damping ratio of the pad on its slide [-]"})
+    pad_travel_m: float = field(default=0.012, metadata={
+        "doc": "slide range of the pad (compression) [m]"})
 
     def __post_init__(self) -> None:
         for name in ("spindle_length_m", "spindle_radius_m", "tool_mass_kg", "pad_radius_m",

@@ -15,7 +15,12 @@ import numpy as np
 import pinocchio as pin
 
 from planners.parts import Workpiece
-from planners.robot import ARM_JOINT_NAMES, RobotModel, ur_description_dir
+from planners.robot import (
+    ARM_JOINT_NAMES,
+    DEFAULT_CONTACT_SPOT_RADIUS_M,
+    RobotModel,
+    ur_description_dir,
+)
 from surface_finish_env.force_sensing import GRAVITY_MPS2
 
 SERVO_BANDWIDTH_RAD_S = 150.0
@@ -39,7 +44,7 @@ class ContactParameters:
         "doc": "Coulomb friction μ of the pad on the part [-]"})
     spindle_speed_rad_s: float = field(default=2.0 * np.pi * 1500.0 / 60.0, metadata={
         "doc": "spindle speed ω (1500 rpm) [rad/s]"})
-    contact_spot_radius_m: float = field(default=0.01, metadata={
+    contact_spot_radius_m: float = field(default=DEFAULT_CONTACT_SPOT_RADIUS_M, metadata={
         "doc": "radius a of the pad's contact spot [m]"})
     solref_timeconst_s: float | None = field(default=None, metadata={
         "doc": "MuJoCo contact time constant [s]; None: two physics steps"})

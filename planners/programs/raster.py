@@ -42,12 +42,7 @@ from planners.programs.joint_waypoints import (
     UnreachableWaypointError,
     joint_waypoints,
 )
-from planners.robot import RobotModel
-
-DEFAULT_CONTACT_SPOT_RADIUS_M = 0.01
-"""Radius a of the pad's contact spot [m] (15 mm spherical pad pressed 2.5 mm at 10 N: √(2Rδ)
-≈ 8.7 mm, rounded up). The home of this default for the planners; the env's
-``ContactParameters.contact_spot_radius_m`` is the same value."""
+from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M, RobotModel
 
 DEFAULT_OVERLAP = 0.7
 """Share of the contact diameter two neighbouring passes overlap: step-over = (1 − 0.7)·2a =
