@@ -15,7 +15,7 @@ import sys
 
 from baselines.video import select_gl_backend
 
-SUBCOMMANDS = ("waypoints", "plan", "finish", "bench", "evaluate", "demo", "train")
+SUBCOMMANDS = ("waypoints", "plan", "finish", "bench", "evaluate", "demo", "train", "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

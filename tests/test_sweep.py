@@ -1,0 +1,147 @@
+"""``surface-finish sweep``: residual trainings over seeds on Ray Tune, local and on a cluster."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from baselines.cli import main
+
+HAVE_RAY = importlib.util.find_spec("ray") is not None
+needs_ray = pytest.mark.skipif(not HAVE_RAY, reason="ray[tune] is not installed (the scale "
+                               "extra: pip install -e '.[scale]')")
+
+# 300 steps, an evaluation every 150: 3 periodic evaluations (150, 300, the end) per trial.
+TINY = ["--timesteps", "300", "--learning-starts", "50", "--eval-every", "150",
+        "--eval-episodes", "1", "--heldout-episodes", "1", "--checkpoint-every", "1000",
+        "--quiet"]
+
+
+def test_sweep_without_ray_names_the_extra(monkeypatch, tmp_path, capsys):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "ray" else real(name, *a))
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--seeds", "0", "--out", str(out), *TINY]) == 2
+    err = capsys.readouterr().err
+    assert "pip install -e '.[scale]'" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+@needs_ray
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--address", "http://head"], "is not a Ray address"),
+    (["--seeds", "1", "1"], "seeds must differ"),
+    (["--timesteps", "0"], "timesteps must be >= 1"),
+])
+def test_bad_sweep_input_is_named_before_any_work(extra, message, tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--out", str(out), *TINY, *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@needs_ray
+def test_sweep_refuses_an_earlier_sweep(tmp_path, capsys):
+    (tmp_path / "sweep.json").write_text("{}")
+    assert main(["sweep", "--seeds", "0", "--out", str(tmp_path), *TINY]) == 2
+    assert "already holds a sweep" in capsys.readouterr().err
+    assert json.loads((tmp_path / "sweep.json").read_text()) == {}
+
+
+def _check_report(out: Path, seeds: list[int]) -> dict:
+    report = json.loads((out / "sweep.json").read_text())
+    trials = report["trials"]
+    assert [t["seed"] for t in trials] == seeds
+    assert all(t["error"] is None for t in trials), [t["error"] for t in trials]
+    for t in trials:
+        # every periodic evaluation of train() reached Tune as it happened, then the final one
+        assert t["reports"] == len(t["evaluations"]) + 1
+        assert [r["steps"] for r in t["evaluations"]][:2] == [150, 300]
+        run_dir = Path(t["run_dir"])
+        written = json.loads((run_dir / "eval_log.json").read_text())["evaluations"]
+        assert written == t["evaluations"]  # what Tune got is what train() wrote
+        assert (run_dir / "model.zip").is_file()
+        for which in ("best", "final"):
+            assert np.isfinite(t["scores"][which]["force_rmse_N"])
+    agents = report["aggregate"]["randomized"]["agents"]
+    for which in ("best", "final"):
+        values = [t["scores"][which]["force_rmse_N"] for t in trials]
+        assert agents[which]["force_rmse_N"]["mean"] == pytest.approx(np.mean(values), abs=1e-12)
+        assert agents[which]["force_rmse_N"]["std"] == pytest.approx(np.std(values), abs=1e-12)
+        assert agents[which]["force_rmse_N"]["n"] == len(seeds)
+    baselines = report["aggregate"]["randomized"]["baselines"]
+    assert set(baselines) == {"reference"} and baselines["reference"]["completion_rate"] == 1.0
+    curve = report["learning_curves"]["randomized"]
+    first = [t["evaluations"][0]["force_rmse_N"] for t in trials]
+    assert curve["force_rmse_N_mean"][0] == pytest.approx(np.mean(first), abs=1e-12)
+    assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = (out / "sweep.md").read_text()
+    assert "mean ± std" in table and "reference alone" in table
+    return report
+
+
+@needs_ray
+@pytest.mark.slow
+def test_tiny_sweep_on_a_local_ray(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--seeds", "0", "1", "--out", str(out), *TINY]) == 0
+    report = _check_report(out, [0, 1])
+    assert report["cluster"]["address"] == "local"
+    assert "force RMSE" in capsys.readouterr().out
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@needs_ray
+@pytest.mark.slow
+def test_sweep_on_a_ray_head_started_with_ray_start(tmp_path):
+    """The same command with --address, against `ray start --head` on this machine (its own
+    port and temp dir; the head is stopped by its process group, no `ray stop`)."""
+    ray_cli = Path(sys.executable).with_name("ray")
+    if not ray_cli.exists():
+        ray_cli = shutil.which("ray")
+    port = _free_port()
+    temp = Path("/tmp") / f"rayh{os.getpid()}"  # short: Ray's socket paths have a size limit
+    head = subprocess.Popen(
+        [str(ray_cli), "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
+         "--include-dashboard=false", f"--temp-dir={temp}", "--disable-usage-stats"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        address = f"127.0.0.1:{port}"
+        deadline = time.monotonic() + 120
+        while True:  # the GCS is up when its port answers
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert head.poll() is None, "ray start --head exited"
+            assert time.monotonic() < deadline, "the Ray head did not come up in 120 s"
+            time.sleep(1)
+        out = tmp_path / "sweep"
+        assert main(["sweep", "--seeds", "3", "--out", str(out), "--address", address,
+                     *TINY]) == 0
+        report = _check_report(out, [3])
+        assert report["cluster"]["address"] == address
+        assert report["cluster"]["cpus"] == 2.0
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+        shutil.rmtree(temp, ignore_errors=True)
