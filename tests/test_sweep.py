@@ -145,3 +145,50 @@ def test_sweep_on_a_ray_head_started_with_ray_start(tmp_path):
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_rllib_creator_builds_the_env_in_any_process_without_ray():
+    """What RLlib's env runners call: the plain env or the residual env, from env_config."""
+    from baselines.residual import ResidualEnv
+    from baselines.rllib_env import make_env
+    from surface_finish_env.env import SurfaceFinishEnv
+
+    plain = make_env({"scenario": "randomized", "robot": "ur5"})
+    assert isinstance(plain, SurfaceFinishEnv) and plain.robot.name == "ur5"
+    assert plain.observation_space.shape == (28,) and plain.action_space.shape == (6,)
+    residual = make_env({"scenario": "nominal", "residual": {"force_scale_N": 2.0}})
+    assert isinstance(residual, ResidualEnv) and residual.settings.force_scale_N == 2.0
+    obs, _ = residual.reset(seed=0)
+    assert obs.shape == (45,) and residual.action_space.shape == (7,)
+    with pytest.raises(ValueError):
+        make_env({"no_such_option": 1})
+
+
+@pytest.mark.slow
+def test_one_ppo_iteration_on_rllib():
+    """Runs where ray[rllib] is installed: it pins gymnasium 1.2.2, so it lives in an
+    environment of its own (docs/scale_out.md); skipped in the main one."""
+    ppo = pytest.importorskip("ray.rllib.algorithms.ppo", reason="ray[rllib] is not installed "
+                              "(it pins gymnasium 1.2.2: an environment of its own, "
+                              "docs/scale_out.md)")
+    import ray
+
+    PPOConfig = ppo.PPOConfig  # noqa: N806
+
+    from baselines.rllib_env import ENV_NAME, register
+
+    ray.init(address="local", num_cpus=2, include_dashboard=False)
+    try:
+        register()
+        config = (PPOConfig()
+                  .environment(ENV_NAME, env_config={"scenario": "nominal", "residual": True})
+                  .env_runners(num_env_runners=1, rollout_fragment_length=200)
+                  .training(train_batch_size_per_learner=400, minibatch_size=100,
+                            num_epochs=1))
+        assert config.enable_rl_module_and_learner  # the new API stack
+        algo = config.build_algo()
+        result = algo.train()
+        algo.stop()
+    finally:
+        ray.shutdown()
+    assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 400
