@@ -100,6 +100,9 @@ class SweepSettings:
     heldout_seed: int = HELDOUT_SEED
     overwrite: bool = False
     verbose: int = 1  # Tune's console output: 0 silent, 1 status, 2 trial results
+    # more baselines beside the agents, by scenario then name, scored on the same held-out
+    # seeds (``load_baselines``: e.g. bench_residual's calibrated and tuned references)
+    extra_baselines: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.seeds:
@@ -116,6 +119,37 @@ class SweepSettings:
         if self.heldout_episodes < 1:
             raise ValueError(f"heldout_episodes must be >= 1, got {self.heldout_episodes}")
         check_address(self.address)
+
+
+def load_baselines(path: str | Path, scenarios: tuple[str, ...], heldout_seed: int,
+                   heldout_episodes: int) -> dict[str, dict[str, dict[str, float]]]:
+    """Baselines from a ``benchmarks/bench_residual.py`` ``report.json`` (its ``scenario``,
+    ``eval_seeds`` and ``baselines``: name -> {"scores": metrics}) to show beside the agents:
+    ``{scenario: {name: metrics}}``. ``ValueError`` naming the mismatch unless its scenario is
+    one of ``scenarios`` and its held-out seeds are the sweep's (other seeds: not comparable)."""
+    p = Path(path)
+    try:
+        raw = json.loads(p.read_text())
+        scenario, seeds = raw["scenario"], [int(v) for v in raw["eval_seeds"]]
+        found = {str(name): {k: float(v) for k, v in entry["scores"].items()
+                             if isinstance(v, (int, float))}
+                 for name, entry in raw["baselines"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"--baselines {p}: not a bench_residual report.json (scenario, "
+                         f"eval_seeds, baselines.NAME.scores): {type(exc).__name__}: {exc}"
+                         ) from exc
+    if scenario not in scenarios:
+        raise ValueError(f"--baselines {p} is on scenario {scenario!r}, not one of the sweep's "
+                         f"{list(scenarios)}")
+    wanted = [heldout_seed, heldout_seed + heldout_episodes - 1]
+    if seeds != wanted:
+        raise ValueError(f"--baselines {p} was scored on seeds {seeds[0]}-{seeds[1]}, the sweep "
+                         f"on {wanted[0]}-{wanted[1]}: give --heldout-seed {seeds[0]} "
+                         f"--heldout-episodes {seeds[1] - seeds[0] + 1} to compare")
+    missing = [n for n, m in found.items() if not set(SCORED) <= set(m)]
+    if missing:
+        raise ValueError(f"--baselines {p}: {missing} lack some of {list(SCORED)}")
+    return {scenario: found}
 
 
 def trial_name(scenario: str, seed: int) -> str:
@@ -302,7 +336,10 @@ def build_report(settings: SweepSettings, trials: list[dict[str, Any]], wall_tim
             scored = [t["scores"][which] for t in done if t["scores"][which] is not None]
             aggregate[which] = ({k: _mean_std([s[k] for s in scored]) for k in SCORED}
                                 if scored else None)
-        scenarios[scenario] = {"agents": aggregate, "baselines": base_scores(settings, scenario),
+        baselines = base_scores(settings, scenario)
+        for name, metrics in settings.extra_baselines.get(scenario, {}).items():
+            baselines.setdefault(name, metrics)  # ours, computed here, win on a name clash
+        scenarios[scenario] = {"agents": aggregate, "baselines": baselines,
                                "trials_done": len(done)}
     return {
         "training": {**asdict(settings.training), "net_arch": list(settings.training.net_arch)},

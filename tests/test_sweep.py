@@ -192,3 +192,67 @@ def test_one_ppo_iteration_on_rllib():
     finally:
         ray.shutdown()
     assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 400
+
+
+def _bench_report(tmp_path, scenario="randomized", seeds=(2_000_000, 2_000_000)):
+    metrics = {"force_rmse_N": 0.59, "force_mean_N": 9.9, "path_rmse_m": 0.0017,
+               "completion_rate": 1.0, "return_mean": -420.0, "return_std": 1.0}
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps({"scenario": scenario, "eval_seeds": list(seeds), "baselines": {
+        "reference": {"scores": {**metrics, "force_rmse_N": 1.04}},
+        "calibrated": {"offset_N": 1.0, "scores": metrics}}}))
+    return path
+
+
+def test_the_report_aggregates_over_seeds_beside_the_baselines(tmp_path):
+    """No Ray needed: the table and curves from trial records as the trials report them."""
+    from baselines.sweep import SweepSettings, build_report, load_baselines, write_reports
+    from baselines.training import TrainingSettings
+
+    extra = load_baselines(_bench_report(tmp_path), ("randomized",), 2_000_000, 1)
+    settings = SweepSettings(training=TrainingSettings(timesteps=300), seeds=(0, 1, 2),
+                             heldout_episodes=1, extra_baselines=extra)
+
+    def trial(seed, best, final, curve):
+        def scores(f):
+            return {"force_rmse_N": f, "force_mean_N": 9.0, "path_rmse_m": 0.001,
+                    "completion_rate": 1.0, "return_mean": -400.0 - f, "return_std": 0.0}
+        return {"scenario": "randomized", "seed": seed, "error": None,
+                "scores": {"best": scores(best), "final": scores(final)},
+                "evaluations": [{"steps": 150 * (i + 1), "force_rmse_N": f, "return_mean": -f}
+                                for i, f in enumerate(curve)],
+                "eval_base": {"reference": {"force_rmse_N": 1.5, "return_mean": -1.5}},
+                "trial_wall_time_s": 10.0, "reports": len(curve) + 1}
+
+    trials = [trial(0, 1.0, 1.2, [1.6, 1.4]), trial(1, 1.2, 1.3, [1.5, 1.3]),
+              trial(2, 0.8, 0.9, [1.4, 1.2]),
+              {"scenario": "randomized", "seed": 3, "error": "RuntimeError: boom"}]
+    report = build_report(settings, trials, 12.0, {"address": "local", "cpus": 2.0})
+    agents = report["aggregate"]["randomized"]["agents"]
+    assert agents["best"]["force_rmse_N"] == pytest.approx(
+        {"mean": 1.0, "std": np.std([1.0, 1.2, 0.8]), "n": 3})
+    assert agents["final"]["force_rmse_N"]["mean"] == pytest.approx(np.mean([1.2, 1.3, 0.9]))
+    baselines = report["aggregate"]["randomized"]["baselines"]
+    assert set(baselines) == {"reference", "calibrated"}
+    assert baselines["reference"]["force_rmse_N"] != 1.04  # computed here, not the file's
+    assert baselines["calibrated"]["force_rmse_N"] == 0.59
+    write_reports(report, tmp_path)
+    curve = json.loads((tmp_path / "sweep.json").read_text())["learning_curves"]["randomized"]
+    assert curve["steps"] == [150.0, 300.0]
+    assert curve["force_rmse_N_mean"] == pytest.approx([1.5, 1.3])
+    assert curve["force_rmse_N_std"] == pytest.approx([np.std([1.6, 1.5, 1.4])] * 2)
+    table = (tmp_path / "sweep.md").read_text()
+    assert "| **agent best, mean ± std** | 3 seeds | 1.000 ± 0.163 |" in table
+    assert "calibrated alone" in table and "failed: RuntimeError: boom" in table
+    assert (tmp_path / "learning_curve.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"scenario": "nominal"}, "not one of the sweep's"),
+    ({"seeds": (1_000_000, 1_000_009)}, "give --heldout-seed 1000000 --heldout-episodes 10"),
+])
+def test_baselines_of_other_seeds_or_scenarios_are_refused(kwargs, message, tmp_path):
+    from baselines.sweep import load_baselines
+
+    with pytest.raises(ValueError, match=message):
+        load_baselines(_bench_report(tmp_path, **kwargs), ("randomized",), 2_000_000, 1)

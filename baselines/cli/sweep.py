@@ -53,6 +53,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "(default: 10)")
     p.add_argument("--heldout-seed", type=int, default=HELDOUT_SEED,
                    help=f"first held-out seed (default: {HELDOUT_SEED}, bench_residual's)")
+    p.add_argument("--baselines", default=None, metavar="REPORT.json",
+                   help="more baselines beside the agents: a benchmarks/bench_residual.py "
+                        "report.json on the same scenario and held-out seeds (its calibrated "
+                        "and tuned references)")
     p.add_argument("--out", required=True, help="folder for the report and the trials' runs")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier sweep in --out (without it one is refused)")
@@ -81,6 +85,12 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         check_ray()
+        extra = {}
+        if args.baselines:
+            from baselines.sweep import load_baselines
+
+            extra = load_baselines(args.baselines, tuple(args.scenario), args.heldout_seed,
+                                   args.heldout_episodes)
         settings = SweepSettings(
             training=TrainingSettings(
                 algo=args.algo, scenario=args.scenario[0], timesteps=args.timesteps,
@@ -91,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
             scenarios=tuple(args.scenario), out_dir=args.out, address=args.address,
             cpus_per_trial=args.cpus_per_trial, heldout_episodes=args.heldout_episodes,
             heldout_seed=args.heldout_seed, overwrite=args.overwrite,
-            verbose=0 if args.quiet else 1)
+            verbose=0 if args.quiet else 1, extra_baselines=extra)
         prepare_sweep_dir(args.out, overwrite=args.overwrite)
         report = run_sweep(settings)
     except (ScaleExtraMissingError, RayAddressError, OutputPathError, ValueError) as exc:
