@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import importlib.util
 import json
 import math
 
@@ -84,3 +85,31 @@ def test_bad_parallel_arguments_are_named_before_any_worker_starts(kwargs, messa
     args = {"episodes": 2, "seed": 0, "workers": 2, **kwargs}
     with pytest.raises(ValueError, match=message):
         evaluate_episodes_parallel(never_called, **args)
+
+
+HAVE_RAY = importlib.util.find_spec("ray") is not None
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAVE_RAY, reason="ray is not installed (the scale extra: "
+                    "pip install -e '.[scale]')")
+def test_workers_as_ray_actors_give_the_serial_metrics():
+    from baselines.sweep import evaluate_episodes_ray
+
+    env, policy = load_policy("reference", SCENARIO)
+    serial = evaluate_episodes(env, policy, 3, SEED)
+    factory = functools.partial(load_policy, "reference", SCENARIO)
+    on_ray = evaluate_episodes_ray(factory, 3, SEED, workers=2,
+                                   first_episode=load_policy("reference", SCENARIO))
+    for s, p in zip(serial.per_episode, on_ray.per_episode, strict=True):
+        for key, value in s.items():
+            assert value == p[key] if key == "termination_reason" else _close(value, p[key])
+
+
+@pytest.mark.skipif(not HAVE_RAY, reason="ray is not installed")
+def test_a_bad_ray_address_is_named_before_any_episode(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    assert main(["evaluate", "--workers", "2", "--address", "http://x", "--json", str(out),
+                 "--no-progress"]) == 2
+    assert "is not a Ray address" in capsys.readouterr().err
+    assert not out.exists()

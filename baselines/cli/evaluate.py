@@ -38,6 +38,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "each builds its own env and policy, the results are merged in seed "
                         "order: the metrics are the serial run's; the first episode (video, "
                         "plots) runs in this process")
+    p.add_argument("--address", default=None,
+                   help="run the --workers as Ray actors (pip install -e '.[scale]'): local "
+                        "(a Ray started here), auto, HOST:PORT or ray://HOST:PORT (default: "
+                        "local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -55,6 +59,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.episodes < 1:
             raise ValueError("--episodes must be >= 1")
+        if args.address is not None:
+            from baselines.sweep import check_address, check_ray
+
+            check_ray()
+            check_address(args.address)
         if args.json:
             check_output_path(args.json, (".json",), what="--json")
         if args.plots:
@@ -67,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         env, policy = load_policy(
             args.policy, args.scenario, robot=args.robot,
             render_mode="rgb_array" if args.video else None, camera_name=args.camera)
-    except (PolicyLoadError, OutputPathError, RenderingUnavailableError, ValueError) as exc:
+    except (PolicyLoadError, OutputPathError, RenderingUnavailableError, ValueError,
+            ImportError) as exc:  # ImportError: the scale extra (Ray) is missing
         return fail("evaluate", exc)
     return _evaluate(args, env, policy, VIDEO_FPS)
 
@@ -81,16 +91,24 @@ def _evaluate(args: argparse.Namespace, env, policy, fps: float) -> int:
 
     every = max(1, round(1.0 / (env.dt * fps))) if args.video else 0
     workers = min(args.workers, args.episodes)
-    if workers > 1:
+    if workers > 1 or args.address is not None:
         import functools
 
         from baselines.evaluation import evaluate_episodes_parallel
         from baselines.policy_loading import load_policy
 
         factory = functools.partial(load_policy, args.policy, args.scenario, robot=args.robot)
-        result = evaluate_episodes_parallel(
-            factory, args.episodes, args.seed, workers, progress=not args.no_progress,
-            first_episode=(env, policy), record_frames_every=every)
+        if args.address is not None:
+            from baselines.sweep import evaluate_episodes_ray
+
+            result = evaluate_episodes_ray(
+                factory, args.episodes, args.seed, workers,
+                address=None if args.address == "local" else args.address,
+                first_episode=(env, policy), record_frames_every=every)
+        else:
+            result = evaluate_episodes_parallel(
+                factory, args.episodes, args.seed, workers, progress=not args.no_progress,
+                first_episode=(env, policy), record_frames_every=every)
     else:
         result = evaluate_episodes(env, policy, args.episodes, args.seed,
                                    progress=not args.no_progress, record_frames_every=every)
