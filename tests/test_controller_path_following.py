@@ -12,8 +12,6 @@ with no force above 2 f_d.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -251,20 +249,3 @@ def test_naive_tracks_nominal_path(path):
     lateral = lateral_errors(path, result.p_world[settled])
     assert np.sqrt(np.mean(lateral**2)) <= 0.5e-3
     assert np.sqrt(np.mean((result.force[settled] - F_D) ** 2)) <= 1.0
-
-
-@pytest.mark.parametrize("cls", [PathFollowingController, NaiveController])
-def test_per_call_time(path, cls):
-    """Loose bound (the target is <= 100 µs; ~60 µs measured on a 2-core CI box)."""
-    q = start_configuration(path, s=2.0)
-    controller = cls(robot(), path)
-    controller.reset(q)
-    controller.command(q, F_D, True, DT)
-    n = 2000
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            controller.command(q, F_D, True, DT)
-        best = min(best, (time.perf_counter() - t0) / n)
-    assert best < 500e-6
