@@ -24,7 +24,7 @@ The agent does not command the robot directly: it corrects the base controller's
   singularities as the controller does), added to the base command.
 
 The env action is ``clip(base_action + Δq̇ / velocity_limits, -1, 1)``. A zero residual is the
-base controller exactly (tested bitwise). While the base tares its sensor (the first 0.1 s of a
+base controller exactly (tested bitwise). While the base tares its sensor (the first ``TARE_S`` of a
 task that starts off the part) the residual is ignored: the tool holds still.
 
 ## Agent observation
@@ -75,6 +75,8 @@ RESIDUAL_ACTION_LAYOUT = (("force_offset", 1), ("tool_linear_velocity", 3),
                           ("tool_angular_velocity", 3))
 """Names and sizes of the residual action's blocks, in order."""
 RESIDUAL_ACTION_SIZE = sum(size for _, size in RESIDUAL_ACTION_LAYOUT)
+TWIST_SIZE = sum(size for name, size in RESIDUAL_ACTION_LAYOUT if name.startswith("tool_"))
+"""The tool twist [v; ω] the residual commands (the action's velocity blocks)."""
 FORCE_ERROR_HISTORY = 8
 """Steps of (tared) force error the agent sees, newest first: 64 ms at 125 Hz, a few force-loop
 time constants of the stiffest pad."""
@@ -172,14 +174,14 @@ class ResidualComposer:
         self._q = np.zeros(ACTION_SIZE)
         self.base_action = np.zeros(ACTION_SIZE, dtype=np.float32)
         self.force_offset_N = 0.0
-        self.twist_tool = np.zeros(6)
+        self.twist_tool = np.zeros(TWIST_SIZE)
         self._errors = np.zeros(FORCE_ERROR_HISTORY)
 
     def start(self, observation: np.ndarray) -> np.ndarray:
         """New episode at ``observation`` (env obs): reset the base, zero the residual's state;
         agent obs."""
         self.force_offset_N = 0.0
-        self.twist_tool = np.zeros(6)
+        self.twist_tool = np.zeros(TWIST_SIZE)
         self._errors = np.zeros(FORCE_ERROR_HISTORY)
         return self._observe(observation, episode_start=True)
 

@@ -363,3 +363,18 @@ def test_importing_the_residual_modules_does_not_import_torch():
     code = ("import sys, baselines.residual, baselines.training, baselines.cli.train; "
             "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_documented_sizes_are_the_layouts():
+    """The sizes the module docstring quotes are those of the layouts (no stale literal)."""
+    import re
+
+    import baselines.residual as residual
+    from surface_finish_env.env import OBSERVATION_SIZE
+
+    doc = residual.__doc__
+    assert re.search(r"Box\(-1, 1, \((\d+),\)", doc).group(1) == str(residual.RESIDUAL_ACTION_SIZE)
+    assert (re.search(r"Box\(-inf, inf, \((\d+),\)", doc).group(1)
+            == str(residual.AGENT_OBSERVATION_SIZE))
+    assert f"the env observation ({OBSERVATION_SIZE}," in " ".join(doc.split())
+    assert residual.TWIST_SIZE == residual.ResidualSettings().twist_scale.size
