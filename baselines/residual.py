@@ -24,8 +24,9 @@ The agent does not command the robot directly: it corrects the base controller's
   singularities as the controller does), added to the base command.
 
 The env action is ``clip(base_action + Δq̇ / velocity_limits, -1, 1)``. A zero residual is the
-base controller exactly (tested bitwise). While the base tares its sensor (the first ``TARE_S`` of a
-task that starts off the part) the residual is ignored: the tool holds still.
+base controller exactly (tested bitwise). While the base tares its sensor (the first
+``baselines.policies.TARE_S`` of a task that starts off the part) the residual is ignored: the
+tool holds still.
 
 ## Agent observation
 ``Box(-inf, inf, (45,), float32)``, ``AGENT_OBSERVATION_LAYOUT``: the env observation (28,
