@@ -546,9 +546,11 @@ def _foot_parameters(curve: CubicSpline, points: np.ndarray, stage: np.ndarray) 
     sigma = np.linspace(SIGMA_RANGE[0], SIGMA_RANGE[1], 301)
     knots, length = curve.x[:-1], np.diff(curve.x)
     out = np.empty(len(points))
-    for i, (p, s) in enumerate(zip(points, stage, strict=True)):
-        phi = knots[s] + sigma * length[s]
-        out[i] = sigma[np.argmin(np.sum((curve(phi, extrapolate=True) - p) ** 2, axis=1))]
+    for chunk in np.array_split(np.arange(len(points)), max(1, len(points) // 256)):
+        s = stage[chunk]  # a few hundred points at a time (the same values as one by one)
+        phi = knots[s][:, None] + sigma[None, :] * length[s][:, None]
+        c = curve(phi.ravel(), extrapolate=True).reshape(chunk.size, sigma.size, -1)
+        out[chunk] = sigma[np.argmin(np.sum((c - points[chunk, None, :]) ** 2, axis=2), axis=1)]
     return out
 
 
@@ -618,6 +620,13 @@ def _ipopt_options(exact_hessian: bool, tolerance: float, max_iterations: int,
                    verbose: bool) -> dict:
     return {
         "ipopt.linear_solver": "mumps",
+        # AMF fill-reducing ordering. MUMPS's automatic choice (7) is AMF on small KKT systems
+        # (bit-identical plans up to the UR10's 44 waypoints) and switches to another ordering
+        # on larger ones, where it costs more per factorization and takes more iterations:
+        # UR10 weave, 100 waypoints: 64 iterations, 32.5 s CPU automatic against 52, 17.3 s
+        # AMF, T_f within 6e-7 (measured); AMD (0), METIS (5), QAMD (6), PORD (4) were slower
+        # on 44. Pass ipopt_options={"mumps_pivot_order": 7} for the automatic choice.
+        "ipopt.mumps_pivot_order": 2,
         "ipopt.hessian_approximation": "exact" if exact_hessian else "limited-memory",
         "ipopt.tol": tolerance,
         "ipopt.constr_viol_tol": tolerance,

@@ -249,3 +249,20 @@ def test_a_damaged_cached_library_is_compiled_again(tmp_path, damage):
     (compiled,) = _compile([function], tmp_path)
     assert float(compiled([0.3, 2.0])) == pytest.approx(np.sin(0.3) * 4.0, rel=1e-12)
     assert library.read_bytes() == intact
+
+
+def test_amf_ordering_gives_the_plan_of_mumps_automatic_choice(robot, waypoints, solved):
+    """The default fill-reducing ordering of the KKT factorization is MUMPS's AMF (faster on
+    large programs, see ``_ipopt_options``); MUMPS's automatic choice, still selectable, solves
+    the same problem to the same plan (v_d, T_f, trajectory) within the solver tolerance."""
+    from planners.trajectory_optimization import _ipopt_options
+
+    assert _ipopt_options(True, 1e-8, 10, False)["ipopt.mumps_pivot_order"] == 2
+    auto = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=False,
+                             ipopt_options={"mumps_pivot_order": 7})
+    assert auto.stats.success and solved.stats.success
+    assert auto.speed_mps == pytest.approx(solved.speed_mps, rel=1e-6)
+    assert auto.duration_s == pytest.approx(solved.duration_s, rel=1e-8)
+    for name in ("q_grid", "qd_grid", "qdd_grid", "q_mid", "qd_mid", "qdd_mid"):
+        np.testing.assert_allclose(getattr(auto, name), getattr(solved, name), atol=1e-6)
+    np.testing.assert_allclose(auto.t_grid, solved.t_grid, atol=1e-8)
