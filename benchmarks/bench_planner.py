@@ -17,6 +17,15 @@ blade and 7 on the UR5's:
    waypoint error and the deviation from the waypoint curve.
 
     python benchmarks/bench_planner.py [--json results.json] [--quick]
+
+With ``--scaling`` instead: the scaling table, the UR10 blade weave at each count of ``--sizes``
+(default 7,44,100,200,400; e.g. ``--sizes 7,44,100`` for a run of a few minutes), each with a
+warm derivative cache (filled by a first one-iteration solve): variables, IPOPT iterations and
+status, build, solve, total, solve per waypoint and v_d; ``--reference``: each size also with
+MUMPS's automatic ordering (the former default) beside it; ``--max-solve-s`` skips the sizes
+after the first whose solve exceeded it.
+
+    python benchmarks/bench_planner.py --scaling [--sizes 7,44,100,200,400] [--reference]
 """
 
 from __future__ import annotations
@@ -199,11 +208,84 @@ def run_case(case: str, robot: RobotModel, waypoints: np.ndarray, cache: str,
                     **verify(robot, traj, waypoints))
 
 
+@dataclass(frozen=True)
+class ScalingRow:
+    ordering: str  # MUMPS fill-reducing ordering: "amf" (the planner's) or "auto" (MUMPS's)
+    n_waypoints: int
+    n_variables: int
+    iterations: int
+    status: str
+    build_s: float
+    solve_s: float
+    total_s: float
+    solve_per_waypoint_s: float
+    speed_mps: float
+    duration_s: float
+
+
+def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
+                  reference: bool = False) -> list[ScalingRow]:
+    """The UR10 blade weave at each count in ``sizes`` (warm cache), smallest first; with
+    ``reference`` each also with MUMPS's automatic ordering (the planner's former default)."""
+    from planners.programs import weave_waypoints
+
+    robot = load_robot("ur10")
+    rows = []
+    with tempfile.TemporaryDirectory() as cache_dir:
+        first = weave_waypoints(robot, 7).q  # fills the cache: the code depends on the robot only
+        plan_time_optimal(robot, first, torque_fraction=TORQUE_FRACTION, jit=True,
+                          jit_cache=cache_dir, max_iterations=1, require_success=False)
+        slow = False
+        for count in sorted(sizes):
+            waypoints = weave_waypoints(robot, count).q
+            for ordering in ("amf", "auto") if reference else ("amf",):
+                options = {"mumps_pivot_order": 7} if ordering == "auto" else None
+                t0 = time.perf_counter()
+                traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
+                                         jit=True, jit_cache=cache_dir, ipopt_options=options,
+                                         require_success=False)
+                total = time.perf_counter() - t0
+                st = traj.stats
+                rows.append(r := ScalingRow(
+                    ordering, count, st.n_variables, st.iterations, st.status, st.build_time_s,
+                    st.solve_time_s, total, st.solve_time_s / count, traj.speed_mps,
+                    traj.duration_s))
+                print(f"{r.n_waypoints:5d} {ordering:5s} {r.n_variables:7d} {r.iterations:5d} "
+                      f"{r.build_s:7.2f} {r.solve_s:8.2f} {r.total_s:8.2f} "
+                      f"{r.solve_per_waypoint_s:8.4f} {r.speed_mps:8.5f} {r.duration_s:8.4f}  "
+                      f"{r.status}", flush=True)
+                slow = slow or st.solve_time_s > max_solve_s
+            if slow:
+                break
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", default=None, help="write the rows as JSON here")
     parser.add_argument("--quick", action="store_true", help="only the 7-waypoint UR5 case")
+    parser.add_argument("--scaling", action="store_true",
+                        help="the scaling table (UR10 blade weave at each of --sizes) instead")
+    parser.add_argument("--sizes", type=_sizes, default=[7, 44, 100, 200, 400],
+                        help="waypoint counts of the scaling table, comma-separated "
+                             "(default 7,44,100,200,400)")
+    parser.add_argument("--max-solve-s", type=float, default=600.0,
+                        help="scaling table: stop after a size whose solve took longer")
+    parser.add_argument("--reference", action="store_true",
+                        help="scaling table: each size also with MUMPS's automatic ordering "
+                             "(the planner's former default) beside it")
     args = parser.parse_args(argv)
+    if args.scaling:
+        print(f"{'N+1':>5s} {'order':5s} {'vars':>7s} {'iter':>5s} {'build':>7s} "
+              f"{'solve':>8s} {'total':>8s} {'solve/wp':>8s} {'v_d':>8s} {'T':>8s}  status")
+        rows = scaling_table(args.sizes, args.max_solve_s, args.reference)
+        print("UR10 blade weave, IPOPT + MUMPS (order: its fill-reducing ordering, amf the "
+              "planner's, auto MUMPS's own choice), warm derivative cache; times [s] wall, "
+              "v_d [m/s]")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump([asdict(r) for r in rows], fh, indent=2)
+        return 0
     cases = []
     if not args.quick:
         ur10 = load_robot("ur10")
@@ -239,6 +321,16 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.json, "w") as fh:
             json.dump([asdict(r) for r in rows], fh, indent=2)
     return 0
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--sizes: comma-separated ints, got {text!r}") from exc
+    if not sizes or min(sizes) < 2:
+        raise argparse.ArgumentTypeError(f"--sizes: counts >= 2, got {text!r}")
+    return sizes
 
 
 if __name__ == "__main__":
