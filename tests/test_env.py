@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from env_harness import SimpleTracker
@@ -271,18 +272,27 @@ def test_time_limit_truncates():
 
 
 def test_contact_onset_reports_normal_approach_velocity():
+    """The landing velocity reported is the pad tip's velocity towards the part just before
+    the touch: MuJoCo's own site velocity along the surface normal at the start of that
+    control step, to 10 % (the tool's speed changes by ~2 % over the 8 ms before the touch;
+    the step's mean velocity, which the contact stops mid-step, is a third of it)."""
     env = SurfaceFinishEnv(start_offset_m=0.003)
     obs, _ = env.reset(seed=0)
     tracker = SimpleTracker(env, move=False)
+    velocity = np.zeros(6)
     onset = None
     for _ in range(300):
+        mujoco.mj_objectVelocity(env.model, env.data, mujoco.mjtObj.mjOBJ_SITE,
+                                 env._site_tip, velocity, 0)  # [ω; v], world frame
+        v_tip_world = velocity[3:].copy()
         obs, _, terminated, _, info = env.step(tracker(obs))
         if "contact_onset_normal_velocity_mps" in info:
             onset = info["contact_onset_normal_velocity_mps"]
             break
     assert onset is not None
-    # the PI loop approaches at k_fp * f_d plus its integral: a few cm/s, towards the part
-    assert 0.0 < onset < 0.2
+    expected = -float(v_tip_world @ env._surface.normal_world)  # towards the part: > 0
+    assert expected > 0.01  # a real approach, a few cm/s under the force loop
+    assert onset == pytest.approx(expected, rel=0.1)
 
 
 @pytest.mark.skipif(os.environ.get("MUJOCO_GL") is None and not os.environ.get("DISPLAY"),

@@ -55,7 +55,7 @@ def test_sb3_evaluate_policy_scores_the_reference_like_our_loop():
     """SB3's evaluate_policy drives the policy through a VecEnv (batched observations,
     episode_start from its own bookkeeping): on the deterministic nominal scenario its return
     is exactly the return of our own loop."""
-    evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
+    from stable_baselines3.common import evaluation
     env = make_scenario_env("nominal")
     policy = reference_policy(env)
     mean_reward, _ = evaluation.evaluate_policy(policy, env, n_eval_episodes=1,
