@@ -275,6 +275,8 @@ def removal_figure(removal: RemovalMap, workpiece: Workpiece, file: str,
              title=f"CoV {metrics['removal_depth_cov']:.3f}, covered "
                    f"{metrics['coverage_fraction']:.3f}")
     fig.tight_layout()
-    fig.savefig(file, dpi=110)
+    from baselines.files import write_with
+
+    write_with(file, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     return file

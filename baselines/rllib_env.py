@@ -41,7 +41,7 @@ def make_env(env_config: Any = None):
     options = dict(env_config or {})  # RLlib's EnvContext is a dict with worker attributes
     scenario = options.pop("scenario", "nominal")
     residual = options.pop("residual", None)
-    if residual:
+    if residual is not None and residual is not False:
         from baselines.residual import ResidualSettings, make_residual_env
 
         settings = ResidualSettings(**(residual if isinstance(residual, dict) else {}))

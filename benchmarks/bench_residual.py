@@ -52,7 +52,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     def training(name: str):
         return field_default(TrainingSettings, name)
 
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--algo", default=training("algo"), help="sac | td3 | ppo")
     p.add_argument("--base", default=field_default(ResidualSettings, "base"),
                    help="base controller of the residual: reference | naive")

@@ -8,9 +8,9 @@ the removal map (Preston's law, ``baselines.removal``) and its figure.
 ``surface-finish plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(...,
 task="DIR/plan.npz")`` runs it) and ``plan.json``; ``rollout.npz`` (``time_s``,
 ``pad_tip_world_m`` (T, 3), ``in_contact``, ``normal_force_N``, ``on_pass``: true on the
-passes' stages); ``removal_map.npz`` (``x_m``, ``y_m`` grid axes in the part frame,
-``depth_m`` (ny, nx), ``region_mask``); ``removal_map.png``; and ``summary.json`` (flat keys;
-also written to ``--json``). DIR and ``--json`` are checked before any work; every file is
+passes' stages, and more); ``removal_map.npz`` (``x_m``, ``y_m`` grid axes in the part's
+surface frame, ``depth_m`` (ny, nx), ``region_mask``, and more); ``removal_map.png``; and
+``summary.json`` (flat keys; also written to ``--json``). DIR and ``--json`` are checked before any work; every file is
 written atomically. Bad input, an unreachable program or a failed solve: one line on stderr,
 exit 2.
 """
@@ -41,13 +41,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     defaults = RasterPattern()
     p.add_argument("--step-over", type=float, default=None, metavar="M",
                    help=f"raster step-over on the surface [m] (default: (1 - "
-                        f"{defaults.overlap}) x the contact diameter = {defaults.step_over} m)")
+                        f"{defaults.overlap}) x the contact diameter = {defaults.step_over:g} m)")
     p.add_argument("--margin", type=float, default=defaults.margin_m, metavar="M",
                    help=f"pass points this far from the part's edge [m] (default: "
                         f"{defaults.margin_m})")
     p.add_argument("--direction", type=float, default=None, metavar="RAD",
-                   help="pass direction from the part frame's x axis [rad] (default: the "
-                        "part's long axis)")
+                   help="pass direction from the surface frame's x axis [rad] (default: the "
+                        "longer of the part's x and y extents)")
     p.add_argument("--turn", default=defaults.turn, choices=TURN_SHAPES,
                    help=f"turn shape between passes (default: {defaults.turn})")
     p.add_argument("--waypoint-spacing", type=float, default=defaults.waypoint_spacing_m,
@@ -213,12 +213,14 @@ def _plan(args, robot, q, stage_on_pass):
 def _write_plan(out: Path, robot, traj, q, torque_fraction, write_npz, write_json) -> None:
     """plan.npz: ``surface-finish plan``'s keys and ``PlannedTaskData``'s (the env's task)."""
     points, axes = traj.cartesian_samples(robot)
+    path = traj.cartesian_path(robot)
+    path_points = path.position(path.position_spline.x)  # as `plan`: equal arc-length samples
     dense = traj.sample(traj.dense_times(10))
     write_npz(
         out / "plan.npz", t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
         qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, waypoint_index=traj.waypoint_index,
         speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
-        qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=points,
+        qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points,
         robot=robot.name, speed_mps=traj.speed_mps, trajectory_points_world=points,
         trajectory_axes_world=axes, waypoints_q=q, duration_s=traj.duration_s,
         torque_fraction=torque_fraction, max_path_deviation_m=traj.max_path_deviation_m)

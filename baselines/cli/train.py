@@ -1,7 +1,8 @@
 """``surface-finish train``: a residual RL agent (SB3) on top of the reference controller.
 
 Defaults are those of ``TrainingSettings`` and ``ResidualSettings`` (read from them): the
-command with no options trains the README's agent.
+command with only ``--out`` trains the agent ``train(TrainingSettings(), ResidualSettings())``
+trains, the force-only residual of the README.
 """
 
 from __future__ import annotations
@@ -37,8 +38,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_field_argument(p, "--force-offset-time-constant", r, "force_offset_time_constant_s",
                        "low-pass of the force offset towards the agent's target [s]",
                        type=float)
+    add_field_argument(p, "--normal-scale", r, "normal_scale_mps",
+                       "velocity along the tool axis at full residual [m/s] (0: off)",
+                       type=float)
     add_field_argument(p, "--linear-scale", r, "linear_scale_mps",
-                       "tool-frame linear velocity at full residual [m/s] (0: off)", type=float)
+                       "tool-frame velocity across the tool axis at full residual [m/s] (0: off)",
+                       type=float)
     add_field_argument(p, "--angular-scale", r, "angular_scale_rad_s",
                        "tool-frame angular velocity at full residual [rad/s] (0: off)",
                        type=float)
@@ -80,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
         residual = ResidualSettings(
             base=args.base, force_scale_N=args.force_scale_N,
             force_offset_time_constant_s=args.force_offset_time_constant_s,
-            linear_scale_mps=args.linear_scale_mps, angular_scale_rad_s=args.angular_scale_rad_s,
+            normal_scale_mps=args.normal_scale_mps, linear_scale_mps=args.linear_scale_mps,
+            angular_scale_rad_s=args.angular_scale_rad_s,
             force_reward_scale=args.force_reward_scale)
         if settings.tensorboard:
             from baselines.training import check_tensorboard

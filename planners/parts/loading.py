@@ -4,8 +4,10 @@ A source is a built-in part's name (``BUILTIN_PARTS``), a file, or a ``Workpiece
 as is). The file's suffix picks the loader: ``.stl``/``.obj`` a mesh (``mesh_file``), ``.ply`` a
 mesh if it has faces and a point cloud if not (``scan_surface``), ``.xyz``/``.csv`` a point
 cloud, ``.npy`` a point cloud if (N, 3) and a height grid otherwise, ``.npz`` a height grid
-(``height_grid_file``). Every problem with the source is a named ``WorkpieceError`` raised
-here, before any simulation or solve.
+(``height_grid_file``). Every problem with the source's file or name is a named
+``WorkpieceError`` raised here, before any simulation or solve; a call that cannot apply
+(units with a built-in part, a placement with a ``Workpiece``, a source of another type) is a
+plain ``ValueError``/``TypeError``.
 """
 
 from __future__ import annotations
