@@ -102,10 +102,10 @@ class OptimalTrajectory:
         n_samples: int | None = None,
         min_spacing_m: float = 1e-7,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """TCP positions (M, 3) [m] and z axes (M, 3) in the world frame at ``n_samples`` times
-        equally spaced over [0, T_f] (default 20 per stage: 860 for 44 waypoints; the paper
-        says 880) by FK of eq. 12. Samples closer than ``min_spacing_m`` [m] to the previous kept one
-        (the slow rest ends) are dropped; the last sample is always kept."""
+        """TCP positions (M, 3) [m] and z axes (M, 3) in the world frame at ``n_samples``
+        times equally spaced over [0, T_f] (default 20 per stage: 860 for 44 waypoints; the
+        paper says 880) by FK of eq. 12. Samples closer than ``min_spacing_m`` [m] to the
+        previous kept one (the slow rest ends) are dropped; the last sample is always kept."""
         n = 20 * self.n_stages if n_samples is None else int(n_samples)
         if n < 2:
             raise PlanningError(f"n_samples must be >= 2, got {n}")

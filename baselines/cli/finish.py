@@ -4,15 +4,14 @@ waypoints (a raster over the part's region, or the weave) → time-optimal plan 
 passes, the turns free below it) → the reference controller in the env, the plan as its task →
 the removal map (Preston's law, ``baselines.removal``) and its figure.
 
-``--out DIR`` receives ``waypoints.npy`` (N, 6) [rad]; ``plan.npz`` (the keys
-``surface-finish plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(...,
-task="DIR/plan.npz")`` runs it) and ``plan.json``; ``rollout.npz`` (``time_s``,
-``pad_tip_world_m`` (T, 3), ``in_contact``, ``normal_force_N``, ``on_pass``: true on the
-passes' stages, and more); ``removal_map.npz`` (``x_m``, ``y_m`` grid axes in the part's
-surface frame, ``depth_m`` (ny, nx), ``region_mask``, and more); ``removal_map.png``; and
-``summary.json`` (flat keys; also written to ``--json``). DIR and ``--json`` are checked before any work; every file is
-written atomically. Bad input, an unreachable program or a failed solve: one line on stderr,
-exit 2.
+``--out DIR`` receives ``waypoints.npy`` (N, 6) [rad]; ``plan.npz`` (the keys ``surface-finish
+plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(..., task="DIR/plan.npz")`` runs it)
+and ``plan.json``; ``rollout.npz`` (``time_s``, ``pad_tip_world_m`` (T, 3), ``in_contact``,
+``normal_force_N``, ``on_pass``: true on the passes' stages, and more); ``removal_map.npz``
+(``x_m``, ``y_m`` grid axes in the part's surface frame, ``depth_m`` (ny, nx), ``region_mask``, and
+more); ``removal_map.png``; and ``summary.json`` (flat keys; also written to ``--json``). DIR and
+``--json`` are checked before any work; every file is written atomically. Bad input, an unreachable
+program or a failed solve: one line on stderr, exit 2.
 """
 
 from __future__ import annotations

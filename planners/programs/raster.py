@@ -7,10 +7,10 @@ Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, 
 - **Passes** run along the plan direction d = (cos θ, sin θ) (θ = ``direction_rad``; default:
   the footprint's long axis). With u the plan coordinate along d and c across it, pass k is a
   curve c_k(u): neighbouring passes are ``step_over_m`` apart *measured on the surface,
-  perpendicular to the pass* (the cross-section arc ∫ √(1 + (∂h/∂c)²) dc at u = const,
-  divided by the factor that takes it perpendicular to a pass that is not straight along u),
-  so a sloped part gets the same step-over as a flat one. The passes are centred on the
-  region (the leftover width is split between both sides at the region's middle u) and each runs over the u-interval where it is
+  perpendicular to the pass* (the cross-section arc ∫ √(1 + (∂h/∂c)²) dc at u = const, divided by
+  the factor that takes it perpendicular to a pass that is not straight along u), so a sloped part
+  gets the same step-over as a flat one. The passes are centred on the region (the leftover width is
+  split between both sides at the region's middle u) and each runs over the u-interval where it is
   inside the region, so every pass point is ≥ ``margin_m`` from the footprint's edge.
 - **Snake order**: pass k+1 runs opposite to pass k; a **turn** joins the end of one to the
   start of the next beyond the pass ends (in the margin band): ``"semicircle"`` (a half circle
