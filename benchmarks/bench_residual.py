@@ -58,6 +58,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--base", default=field_default(ResidualSettings, "base"),
                    help="base controller of the residual: reference | naive")
     p.add_argument("--scenario", default="variable")
+    p.add_argument("--normal-scale", type=float,
+                   default=field_default(ResidualSettings, "normal_scale_mps"),
+                   help="residual velocity along the tool axis at full action [m/s] (0: off)")
     p.add_argument("--timesteps", type=positive_int, default=training("timesteps"))
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4],
                    help="training seeds of the residual (envs: seed + i)")
@@ -143,11 +146,12 @@ def train_residual(args: argparse.Namespace, seed: int) -> dict:
         algo=args.algo, scenario=args.scenario, timesteps=args.timesteps, seed=seed,
         eval_every_steps=args.eval_every, learning_starts=args.learning_starts,
         eval_episodes=args.periodic_eval_episodes)
-    residual = ResidualSettings(base=args.base)
+    residual = ResidualSettings(base=args.base, normal_scale_mps=args.normal_scale)
     out = Path(args.out) / f"residual_seed{seed}"
     t0 = time.perf_counter()
     result = train(settings, residual, out, overwrite=True)
     figures = {"seed": seed, "train_wall_time_s": time.perf_counter() - t0,
+               "periodic_base": result.base_metrics,
                "timesteps": result.timesteps, "curve": [
                    (r["steps"], r["force_rmse_N"]) for r in result.evaluations],
                "residual_settings": asdict(residual)}
@@ -206,7 +210,8 @@ def _job(kind: str, args: argparse.Namespace, seed: int) -> tuple[str, dict]:
 
 
 def mean_std(runs: list[dict], key: str, metric: str) -> tuple[float, float]:
-    values = [run[key][metric] for run in runs if key in run]
+    values = [np.nan if run[key][metric] is None else run[key][metric]  # null in report.json
+              for run in runs if key in run]
     return (float(np.mean(values)), float(np.std(values))) if values else (np.nan, np.nan)
 
 
@@ -276,16 +281,21 @@ def plot(figures: dict, path: Path) -> None:
         mean, std = values.mean(axis=0), values.std(axis=0)
         ax.plot(steps[:length], mean, "o-", label=f"residual (mean of {len(runs)} seeds)")
         ax.fill_between(steps[:length], mean - std, mean + std, alpha=0.25, label="± std")
+        periodic = runs[0].get("periodic_base", {}).get("reference")
+        if periodic:  # the curve's own seeds: the level it is to be compared with
+            ax.axhline(periodic["force_rmse_N"], color="tab:blue", linestyle="--",
+                       label="reference on the periodic-evaluation seeds")
     for (name, entry), style in zip(figures["baselines"].items(), ("--", "-.", ":"),
                                     strict=True):
-        ax.axhline(entry["scores"]["force_rmse_N"], color="k", linestyle=style, label=name)
+        ax.axhline(entry["scores"]["force_rmse_N"], color="k", linestyle=style,
+                   label=f"{name} (held-out seeds)")
     scratch = figures["runs"].get("scratch", [])
     if scratch:
         level, _ = mean_std(scratch, "final", "force_rmse_N")
         if np.isfinite(level):
             ax.axhline(level, color="tab:red", linestyle=":", label="scratch (final)")
     ax.set_xlabel("env steps")
-    ax.set_ylabel("force RMSE [N] (periodic evaluation; lines: held-out)")
+    ax.set_ylabel("force RMSE [N]")
     ax.set_title(f"{figures['algo'].upper()} residual on {figures['scenario']}")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
