@@ -95,6 +95,8 @@ class SetupConfig:
     units: str = setting("m", "length unit of a part file: m or mm")
     approach: tuple[float, float, float] = setting(
         (0.0, 0.0, 1.0), "approach direction in the part frame (the finishing side faces it)")
+    grid_spacing_m: float | None = setting(
+        None, "node spacing of a .npy height grid [m] (a .npz grid carries its axes)")
     task: Any = setting("planned", "the path: one of TASKS, a saved plan (.npz) or a "
                                    "FinishingTask")
     path_speed_mps: float = setting(0.1, "tool speed of the 'spline' task [m/s]")
@@ -114,6 +116,8 @@ class SetupConfig:
                              "plan (.npz) or a FinishingTask")
         _positive(self, "path_speed_mps", "force_target_N", "control_rate_hz",
                   "physics_timestep_s")
+        if self.grid_spacing_m is not None:
+            _positive(self, "grid_spacing_m")
         if self.frame_skip < 1 or abs(self.frame_skip * self.physics_timestep_s
                                       * self.control_rate_hz - 1.0) > 1e-9:
             raise ValueError(f"control period 1/{self.control_rate_hz} Hz must be a whole "

@@ -640,7 +640,8 @@ def resolve_workpiece(config: SetupConfig) -> Workpiece:
         check_robot_reach(config.workpiece, config.robot)
         return config.workpiece
     return load_workpiece(config.workpiece, config.placement, units=config.units,
-                          approach=config.approach, robot_name=config.robot)
+                          approach=config.approach, robot_name=config.robot,
+                          grid_spacing_m=config.grid_spacing_m)
 
 
 def _is_shipped_blade(config: SetupConfig) -> bool:

@@ -40,3 +40,22 @@ def test_bad_part_is_one_line_and_exit_2(tmp_path, mesh_file, capsys, argv, mess
     assert len(err.splitlines()) == 1 and err.startswith("surface-finish waypoints: ")
     assert message in err
     assert not out.exists()
+
+
+def test_waypoints_on_a_npy_height_grid_with_its_spacing(tmp_path, capsys):
+    """A bare .npy height grid needs its node spacing: with --grid-spacing it is the part
+    (its weave's waypoints solve); without, a named error says what is missing."""
+    surface = SaddlePanel()
+    x0, x1, y0, y1 = surface.bounds_m
+    spacing = 0.002
+    X, Y = np.meshgrid(np.arange(x0, x1 + 1e-12, spacing), np.arange(y0, y1 + 1e-12, spacing))
+    grid = tmp_path / "saddle.npy"
+    np.save(grid, surface.height(X, Y))
+    out = tmp_path / "wp.npy"
+    argv = ["waypoints", "--count", "8", "--workpiece", str(grid), "--out", str(out)]
+    assert main([*argv, "--grid-spacing", str(spacing)]) == 0
+    assert np.load(out).shape == (8, 6)
+    capsys.readouterr()
+    out.unlink()
+    assert main(argv) == 2
+    assert "grid_spacing_m" in capsys.readouterr().err and not out.exists()

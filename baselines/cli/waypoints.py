@@ -37,6 +37,8 @@ def add_part_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--approach", type=float, nargs=3, default=(0.0, 0.0, 1.0),
                    metavar=("AX", "AY", "AZ"),
                    help="approach direction in the part frame (default: 0 0 1)")
+    p.add_argument("--grid-spacing", type=float, default=None, metavar="M",
+                   help="node spacing of a .npy height grid [m] (a .npz grid carries its axes)")
 
 
 def workpiece_from_args(args: argparse.Namespace):
@@ -47,7 +49,7 @@ def workpiece_from_args(args: argparse.Namespace):
     return resolve_workpiece(SetupConfig(
         robot=args.robot, workpiece=args.workpiece,
         placement=None if args.placement is None else tuple(args.placement), units=args.units,
-        approach=tuple(args.approach)))
+        approach=tuple(args.approach), grid_spacing_m=args.grid_spacing))
 
 
 def run(args: argparse.Namespace) -> int:
