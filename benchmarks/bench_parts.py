@@ -35,9 +35,11 @@ import pinocchio as pin
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import BUILTIN_PARTS, BladeGeometry, HeightSurface, Workpiece, load_workpiece
-from planners.programs import DEFAULT_SEED_Q
+from planners.programs import DEFAULT_SEED_Q, FinishingPath
 from planners.robot import load_robot
 from surface_finish_env import mjcf
+
+TRAVEL_WORLD = np.array([[0.0, -1.0, 0.0]])  # the tool's y axis, made normal to z
 
 PLACEMENT = (0.85, 0.0, 0.05)
 MARGIN_M = 0.01
@@ -111,10 +113,7 @@ def contact_errors(model: mujoco.MjModel, robot, truth: Workpiece, count: int) -
         if truth.surface.edge_distance_m(x, y) < MARGIN_M + 0.01:
             continue
         foot, normal = truth.surface_point(x, y)
-        z_tool = -normal
-        y_tool = np.cross(z_tool, [1.0, 0.0, 0.0])
-        y_tool /= np.linalg.norm(y_tool)
-        R = np.column_stack([np.cross(y_tool, z_tool), y_tool, z_tool])
+        R = FinishingPath.along(foot[None], normal[None], TRAVEL_WORLD).R_world_tool[0]
         q = solve_tcp_ik(robot, pin.SE3(R, foot - DEPTH_M * normal), q).q
         data.qpos[:] = 0.0
         data.qpos[:6] = q

@@ -13,7 +13,9 @@ import trimesh
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import HeightSurface, Workpiece
-from planners.programs import DEFAULT_SEED_Q
+from planners.programs import DEFAULT_SEED_Q, FinishingPath
+
+TRAVEL_WORLD = np.array([[0.0, -1.0, 0.0]])  # the tool's y axis, made normal to z
 
 
 def grid_mesh(surface: HeightSurface, nodes: tuple[int, int], solid: bool,
@@ -130,10 +132,7 @@ def contact_depth_errors(model: mujoco.MjModel, robot, truth: Workpiece, depth_m
         if truth.surface.edge_distance_m(x, y) < margin_m:
             continue
         foot, normal = truth.surface_point(x, y)
-        z_tool = -normal
-        y_tool = np.cross(z_tool, [1.0, 0.0, 0.0])
-        y_tool /= np.linalg.norm(y_tool)
-        R = np.column_stack([np.cross(y_tool, z_tool), y_tool, z_tool])
+        R = FinishingPath.along(foot[None], normal[None], TRAVEL_WORLD).R_world_tool[0]
         q = solve_tcp_ik(robot, pin.SE3(R, foot - depth_m * normal), q).q
         data.qpos[:] = 0.0
         data.qpos[:6] = q

@@ -7,9 +7,11 @@ import pytest
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import BladeGeometry, default_workpiece
-from planners.programs import DEFAULT_SEED_Q
+from planners.programs import DEFAULT_SEED_Q, FinishingPath
 from planners.robot import load_robot
 from surface_finish_env import mjcf
+
+TRAVEL_WORLD = np.array([[0.0, -1.0, 0.0]])  # the tool's y axis, made normal to z
 
 
 def test_gradient_and_hessian_match_finite_differences():
@@ -62,10 +64,7 @@ def test_heightfield_contacts_lie_on_the_analytic_surface():
     for _ in range(10):
         x, y = rng.uniform(-0.08, 0.08), rng.uniform(-0.25, 0.25)
         foot, normal = workpiece.surface_point(x, y)
-        z_tool = -normal
-        y_tool = np.cross(z_tool, [1.0, 0.0, 0.0])
-        y_tool /= np.linalg.norm(y_tool)
-        R = np.column_stack([np.cross(y_tool, z_tool), y_tool, z_tool])
+        R = FinishingPath.along(foot[None], normal[None], TRAVEL_WORLD).R_world_tool[0]
         q = solve_tcp_ik(robot, pin.SE3(R, foot - depth * normal), q).q
         data.qpos[:] = 0.0
         data.qpos[:6] = q
