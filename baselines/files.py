@@ -14,6 +14,7 @@ import io
 import json
 import math
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -56,6 +57,24 @@ def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
     if not p.exists() and not parent.is_dir():
         raise OutputPathError(f"{what} {p}: folder {parent} does not exist")
     return p
+
+
+def claim_output_dir(out_dir: str | Path, files: tuple[str, ...], holds: str,
+                     overwrite: bool = False) -> Path:
+    """The output folder ``out_dir``, made if needed. One that already holds any of ``files``
+    (an earlier ``holds``, e.g. "a training run") is refused with an ``OutputPathError``
+    unless ``overwrite``, which removes those files first: a new run never mixes with an old
+    one's."""
+    out = check_output_dir(out_dir, what="--out")
+    present = [name for name in files if (out / name).exists()]
+    if present and not overwrite:
+        raise OutputPathError(f"--out {out} already holds {holds} ({', '.join(present)}); pass "
+                              "--overwrite to replace it, or choose another folder")
+    for name in present:
+        path = out / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    return out
 
 
 @contextlib.contextmanager

@@ -32,7 +32,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import re
-import shutil
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -40,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.files import OutputPathError, check_output_dir, write_json, write_text, write_with
+from baselines.files import claim_output_dir, write_json, write_text, write_with
 from baselines.residual import ResidualSettings
 from baselines.training import EVAL_METRICS, TrainingSettings
 
@@ -159,16 +158,7 @@ def trial_name(scenario: str, seed: int) -> str:
 def prepare_sweep_dir(out_dir: str | Path, overwrite: bool = False) -> Path:
     """The output folder (absolute: trials run elsewhere), made if needed; one that holds a
     sweep (any of ``SWEEP_FILES``) is refused unless ``overwrite``, which removes it first."""
-    out = check_output_dir(out_dir, what="--out").resolve()
-    present = [name for name in SWEEP_FILES if (out / name).exists()]
-    if present and not overwrite:
-        raise OutputPathError(f"--out {out} already holds a sweep ({', '.join(present)}); pass "
-                              "--overwrite to replace it, or choose another folder")
-    for name in present:
-        path = out / name
-        shutil.rmtree(path) if path.is_dir() else path.unlink()
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    return claim_output_dir(Path(out_dir).resolve(), SWEEP_FILES, "a sweep", overwrite)
 
 
 def heldout_scores(agent_dir: Path, scenario: str, episodes: int, seed: int) -> dict[str, float]:

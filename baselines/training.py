@@ -28,7 +28,6 @@ import csv
 import functools
 import importlib.util
 import io
-import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,7 +38,7 @@ import numpy as np
 from baselines.agent_files import ResidualConfig, save_residual
 from baselines.algorithms import ALGORITHMS, algorithm_class
 from baselines.evaluation import evaluate_episodes
-from baselines.files import OutputPathError, check_output_dir, write_json, write_text, write_with
+from baselines.files import claim_output_dir, write_json, write_text, write_with
 from baselines.residual import (
     RESIDUAL_ACTION_SIZE,
     RESIDUAL_REWARD_TERMS,
@@ -130,16 +129,7 @@ def prepare_output_dir(out_dir: str | Path, overwrite: bool = False) -> Path:
     """The output folder, made if needed. A folder holding a run (any of ``RUN_FILES``) is
     refused unless ``overwrite``, which removes that run's files first: a new run never mixes
     with an old run's checkpoints. ``OutputPathError`` otherwise."""
-    out = check_output_dir(out_dir, what="--out")
-    present = [name for name in RUN_FILES if (out / name).exists()]
-    if present and not overwrite:
-        raise OutputPathError(f"--out {out} already holds a training run ({', '.join(present)});"
-                              " pass --overwrite to replace it, or choose another folder")
-    for name in present:
-        path = out / name
-        shutil.rmtree(path) if path.is_dir() else path.unlink()
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    return claim_output_dir(out_dir, RUN_FILES, "a training run", overwrite)
 
 
 def check_tensorboard() -> None:
