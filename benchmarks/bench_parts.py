@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import BUILTIN_PARTS, BladeGeometry, HeightSurface, Workpiece, load_workpiece
+from planners.parts.mesh_export import grid_mesh
 from planners.programs import DEFAULT_SEED_Q, FinishingPath
 from planners.robot import load_robot
 from surface_finish_env import mjcf
@@ -48,26 +49,7 @@ DEPTH_M = 3e-4
 
 def blade_mesh(path: Path, nodes: tuple[int, int] = (81, 201), base_z_m: float = -0.08) -> None:
     """A closed solid: the blade's surface over its rectangle, vertical walls, flat bottom."""
-    import trimesh
-
-    truth = BladeGeometry()
-    x0, x1, y0, y1 = truth.bounds_m
-    X, Y = np.meshgrid(np.linspace(x0, x1, nodes[0]), np.linspace(y0, y1, nodes[1]))
-    top = np.column_stack([X.ravel(), Y.ravel(), truth.height(X, Y).ravel()])
-    idx = np.arange(X.size).reshape(X.shape)
-    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
-    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    bottom = top.copy()
-    bottom[:, 2] = base_z_m
-    n = len(top)
-    ring = np.concatenate([idx[0, :], idx[1:, -1], idx[-1, -2::-1], idx[-2:0:-1, 0]])
-    nxt = np.roll(ring, -1)
-    mesh = trimesh.Trimesh(np.vstack([top, bottom]), np.vstack(
-        [faces, faces[:, ::-1] + n, np.column_stack([ring, ring + n, nxt]),
-         np.column_stack([nxt, ring + n, nxt + n])]), process=True)
-    mesh.fix_normals()
-    mesh.export(path)
+    grid_mesh(BladeGeometry(), nodes, solid=True, base_z_m=base_z_m).export(path)
 
 
 def blade_scan(path: Path, seed: int = 0) -> None:

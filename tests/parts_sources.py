@@ -13,34 +13,11 @@ import trimesh
 
 from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import HeightSurface, Workpiece
+from planners.parts.mesh_export import grid_mesh  # noqa: F401  (the tests' mesh source)
 from planners.programs import DEFAULT_SEED_Q, FinishingPath
 
 TRAVEL_WORLD = np.array([[0.0, -1.0, 0.0]])  # the tool's y axis, made normal to z
 
-
-def grid_mesh(surface: HeightSurface, nodes: tuple[int, int], solid: bool,
-              base_z_m: float = -0.02) -> trimesh.Trimesh:
-    """The surface over its bounding rectangle as a triangulated grid of ``nodes`` (nx, ny)
-    vertices; ``solid``: closed by vertical walls and a flat bottom at ``base_z_m``."""
-    x0, x1, y0, y1 = surface.bounds_m
-    X, Y = np.meshgrid(np.linspace(x0, x1, nodes[0]), np.linspace(y0, y1, nodes[1]))
-    top = np.column_stack([X.ravel(), Y.ravel(), surface.height(X, Y).ravel()])
-    idx = np.arange(X.size).reshape(X.shape)
-    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
-    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    if not solid:
-        return trimesh.Trimesh(top, faces, process=True)
-    bottom = top.copy()
-    bottom[:, 2] = base_z_m
-    n = len(top)
-    ring = np.concatenate([idx[0, :], idx[1:, -1], idx[-1, -2::-1], idx[-2:0:-1, 0]])
-    nxt = np.roll(ring, -1)
-    all_faces = [faces, faces[:, ::-1] + n, np.column_stack([ring, ring + n, nxt]),
-                 np.column_stack([nxt, ring + n, nxt + n])]
-    mesh = trimesh.Trimesh(np.vstack([top, bottom]), np.vstack(all_faces), process=True)
-    mesh.fix_normals()
-    return mesh
 
 
 def polar_cap_mesh(surface: HeightSurface, radius_m: float, ring_step_m: float,
