@@ -9,6 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pinocchio as pin
+import pytest
 import trimesh
 
 from planners.inverse_kinematics import solve_tcp_ik
@@ -17,6 +18,44 @@ from planners.parts.mesh_export import grid_mesh  # noqa: F401  (the tests' mesh
 from planners.programs import DEFAULT_SEED_Q, FinishingPath
 
 TRAVEL_WORLD = np.array([[0.0, -1.0, 0.0]])  # the tool's y axis, made normal to z
+
+
+def press_pad(robot, model: mujoco.MjModel, data: mujoco.MjData, foot_world: np.ndarray,
+              normal_world: np.ndarray, depth_m: float, q_seed: np.ndarray) -> np.ndarray:
+    """Put the arm (IK from ``q_seed``) where the undeflected pad tip sits ``depth_m`` [m] below
+    the surface point ``foot_world`` along its outward normal, tool axis on the normal, and run
+    ``mj_forward``; returns the joint positions [rad]."""
+    R = FinishingPath.along(foot_world[None], normal_world[None], TRAVEL_WORLD).R_world_tool[0]
+    q = solve_tcp_ik(robot, pin.SE3(R, foot_world - depth_m * normal_world), q_seed).q
+    data.qpos[:] = 0.0
+    data.qpos[:6] = q
+    mujoco.mj_forward(model, data)
+    return q
+
+
+def assert_derivatives_match_finite_differences(surface: HeightSurface, points, scalar_atol: float,
+                                                step_m: float = 1e-6) -> None:
+    """Central differences of step ``step_m``: truncation ~h² h\'\'\' and rounding ~1e-16/h, so
+    1e-8 on slopes and 1e-6 1/m on curvatures; ``derivatives_at`` (the scalar path) equals the
+    array path to ``scalar_atol``."""
+    h = step_m
+    for x, y in points:
+        h_x, h_y = surface.gradient(x, y)
+        assert h_x == pytest.approx(
+            (surface.height(x + h, y) - surface.height(x - h, y)) / (2 * h), abs=1e-8)
+        assert h_y == pytest.approx(
+            (surface.height(x, y + h) - surface.height(x, y - h)) / (2 * h), abs=1e-8)
+        h_xx, h_xy, h_yy = surface.hessian(x, y)
+
+        def grad(a, b):
+            return np.array(surface.gradient(a, b))
+
+        np.testing.assert_allclose([h_xx, h_xy], (grad(x + h, y) - grad(x - h, y)) / (2 * h),
+                                   atol=1e-6)
+        assert h_yy == pytest.approx((grad(x, y + h) - grad(x, y - h))[1] / (2 * h), abs=1e-6)
+        np.testing.assert_allclose(surface.derivatives_at(x, y),
+                                   [surface.height(x, y), h_x, h_y, h_xx, h_xy, h_yy],
+                                   atol=scalar_atol)
 
 
 
@@ -109,11 +148,7 @@ def contact_depth_errors(model: mujoco.MjModel, robot, truth: Workpiece, depth_m
         if truth.surface.edge_distance_m(x, y) < margin_m:
             continue
         foot, normal = truth.surface_point(x, y)
-        R = FinishingPath.along(foot[None], normal[None], TRAVEL_WORLD).R_world_tool[0]
-        q = solve_tcp_ik(robot, pin.SE3(R, foot - depth_m * normal), q).q
-        data.qpos[:] = 0.0
-        data.qpos[:6] = q
-        mujoco.mj_forward(model, data)
+        q = press_pad(robot, model, data, foot, normal, depth_m, q)
         pad = model.geom(mjcf.PAD_GEOM).id
         dists = [data.contact[i].dist for i in range(data.ncon)
                  if pad in (data.contact[i].geom1, data.contact[i].geom2)]

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from parts_sources import contact_depth_errors
+from parts_sources import assert_derivatives_match_finite_differences, contact_depth_errors
 
 from planners.parts import (
     BUILTIN_PARTS,
@@ -44,21 +44,10 @@ def test_derivatives_match_finite_differences(name):
     slopes and 1e-6 1/m on curvatures; points inside, near the edge and off the part (the
     continuation beyond the footprint)."""
     g = builtin_surface(name)
-    h = 1e-6
     x0, x1, y0, y1 = g.bounds_m
     points = [(0.3 * x0, 0.2 * y1), (0.9 * x1, 0.8 * y0), (0.0, 0.0), (1.3 * x1, 0.5 * y1),
               (1.6 * x0, 1.4 * y0)]
-    for x, y in points:
-        h_x, h_y = g.gradient(x, y)
-        assert h_x == pytest.approx((g.height(x + h, y) - g.height(x - h, y)) / (2 * h), abs=1e-8)
-        assert h_y == pytest.approx((g.height(x, y + h) - g.height(x, y - h)) / (2 * h), abs=1e-8)
-        h_xx, h_xy, h_yy = g.hessian(x, y)
-        grad = lambda a, b: np.array(g.gradient(a, b))  # noqa: E731
-        np.testing.assert_allclose([h_xx, h_xy], (grad(x + h, y) - grad(x - h, y)) / (2 * h),
-                                   atol=1e-6)
-        assert h_yy == pytest.approx((grad(x, y + h) - grad(x, y - h))[1] / (2 * h), abs=1e-6)
-        np.testing.assert_allclose(g.derivatives_at(x, y),
-                                   [g.height(x, y), h_x, h_y, h_xx, h_xy, h_yy], atol=1e-13)
+    assert_derivatives_match_finite_differences(g, points, scalar_atol=1e-13)
 
 
 def test_arc_continuation_is_c2_and_finite_past_the_circle():

@@ -2,32 +2,18 @@
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 import pytest
+from parts_sources import assert_derivatives_match_finite_differences, press_pad
 
-from planners.inverse_kinematics import solve_tcp_ik
 from planners.parts import BladeGeometry, default_workpiece
-from planners.programs import DEFAULT_SEED_Q, FinishingPath
+from planners.programs import DEFAULT_SEED_Q
 from planners.robot import load_robot
 from surface_finish_env import mjcf
 
-TRAVEL_WORLD = np.array([[0.0, -1.0, 0.0]])  # the tool's y axis, made normal to z
-
 
 def test_gradient_and_hessian_match_finite_differences():
-    g = BladeGeometry()
-    h = 1e-6
-    for x, y in [(0.03, 0.1), (-0.07, -0.2), (0.0, 0.25)]:
-        h_x, h_y = g.gradient(x, y)
-        assert h_x == pytest.approx((g.height(x + h, y) - g.height(x - h, y)) / (2 * h), abs=1e-8)
-        assert h_y == pytest.approx((g.height(x, y + h) - g.height(x, y - h)) / (2 * h), abs=1e-8)
-        h_xx, h_xy, h_yy = g.hessian(x, y)
-        grad = lambda a, b: np.array(g.gradient(a, b))  # noqa: E731
-        np.testing.assert_allclose([h_xx, h_xy], (grad(x + h, y) - grad(x - h, y)) / (2 * h),
-                                   atol=1e-6)
-        assert h_yy == pytest.approx((grad(x, y + h) - grad(x, y - h))[1] / (2 * h), abs=1e-6)
-        np.testing.assert_allclose(g.derivatives_at(x, y),
-                                   [g.height(x, y), h_x, h_y, h_xx, h_xy, h_yy], atol=1e-14)
+    assert_derivatives_match_finite_differences(
+        BladeGeometry(), [(0.03, 0.1), (-0.07, -0.2), (0.0, 0.25)], scalar_atol=1e-14)
 
 
 def test_blade_is_concave_somewhere():
@@ -64,11 +50,7 @@ def test_heightfield_contacts_lie_on_the_analytic_surface():
     for _ in range(10):
         x, y = rng.uniform(-0.08, 0.08), rng.uniform(-0.25, 0.25)
         foot, normal = workpiece.surface_point(x, y)
-        R = FinishingPath.along(foot[None], normal[None], TRAVEL_WORLD).R_world_tool[0]
-        q = solve_tcp_ik(robot, pin.SE3(R, foot - depth * normal), q).q
-        data.qpos[:] = 0.0
-        data.qpos[:6] = q
-        mujoco.mj_forward(model, data)
+        q = press_pad(robot, model, data, foot, normal, depth, q)
         assert data.ncon > 0
         deepest = min(data.contact[i].dist for i in range(data.ncon))
         assert deepest == pytest.approx(-depth, abs=1e-5)
