@@ -51,3 +51,18 @@ def add_field_argument(parser: argparse.ArgumentParser, flag: str, cls: type, na
 def choices_text(values: Any) -> str:
     """``a | b | c`` for help strings."""
     return " | ".join(str(v) for v in values)
+
+
+def add_schedule_arguments(p: argparse.ArgumentParser, training_settings: type,
+                           evaluation_note: str = "") -> None:
+    """--learning-starts, --eval-every, --eval-episodes, --checkpoint-every: the training
+    schedule, with the defaults of ``training_settings`` (``TrainingSettings``)."""
+    t = training_settings
+    add_field_argument(p, "--learning-starts", t, "learning_starts",
+                       "off-policy: random steps before learning", type=int)
+    add_field_argument(p, "--eval-every", t, "eval_every_steps",
+                       f"env steps between periodic evaluations{evaluation_note}", type=int)
+    add_field_argument(p, "--eval-episodes", t, "eval_episodes",
+                       "episodes per periodic evaluation (best/ is chosen on them)", type=int)
+    add_field_argument(p, "--checkpoint-every", t, "checkpoint_every_steps",
+                       "env steps between checkpoints", type=int)

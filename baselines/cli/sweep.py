@@ -10,7 +10,13 @@ from __future__ import annotations
 
 import argparse
 
-from baselines.cli.common import add_field_argument, choices_text, fail, positive_int
+from baselines.cli.common import (
+    add_field_argument,
+    add_schedule_arguments,
+    choices_text,
+    fail,
+    positive_int,
+)
 
 
 def _positive_float(text: str) -> float:
@@ -40,14 +46,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_field_argument(p, "--timesteps", t, "timesteps", "env steps per trial", type=int)
     add_field_argument(p, "--robot", t, "robot", "robot", choices=sorted(ROBOT_URDFS))
     add_field_argument(p, "--base", r, "base", "base controller", choices=BASE_POLICIES)
-    add_field_argument(p, "--learning-starts", t, "learning_starts",
-                       "off-policy: random steps before learning", type=int)
-    add_field_argument(p, "--eval-every", t, "eval_every_steps",
-                       "env steps between periodic evaluations (reported to Tune)", type=int)
-    add_field_argument(p, "--eval-episodes", t, "eval_episodes",
-                       "episodes per periodic evaluation (best/ is chosen on them)", type=int)
-    add_field_argument(p, "--checkpoint-every", t, "checkpoint_every_steps",
-                       "env steps between checkpoints", type=int)
+    add_schedule_arguments(p, t, " (reported to Tune)")
     p.add_argument("--heldout-episodes", type=positive_int, default=10,
                    help="held-out episodes scoring best/ and the final model of each trial "
                         "(default: 10)")

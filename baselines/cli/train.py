@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from baselines.cli.common import add_field_argument, choices_text, fail
+from baselines.cli.common import add_field_argument, add_schedule_arguments, choices_text, fail
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -51,14 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        "reward shaping: the env's force term times this (1: the env reward)",
                        type=float)
     add_field_argument(p, "--gamma", t, "gamma", "discount factor", type=float)
-    add_field_argument(p, "--learning-starts", t, "learning_starts",
-                       "off-policy: random steps before learning", type=int)
-    add_field_argument(p, "--eval-every", t, "eval_every_steps",
-                       "env steps between periodic evaluations", type=int)
-    add_field_argument(p, "--eval-episodes", t, "eval_episodes",
-                       "episodes per periodic evaluation (best/ is chosen on them)", type=int)
-    add_field_argument(p, "--checkpoint-every", t, "checkpoint_every_steps",
-                       "env steps between checkpoints", type=int)
+    add_schedule_arguments(p, t)
     p.add_argument("--out", required=True, help="directory for the model, logs and plots")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (its model, logs, checkpoints and "
