@@ -31,6 +31,8 @@ class CasadiDynamics:
     - ``tcp(q, qd) -> (p_world, R_world_tcp, v_world)``: TCP position [m], orientation and
       linear velocity J_v q̇ [m/s] in the world frame.
     - ``tcp_jacobian(q) -> J_v``: translational Jacobian (3, nv) of the TCP point, world frame.
+    - ``tcp_acceleration(q, qd, qdd) -> a_world``: classical linear acceleration of the TCP
+      point, d(J_v q̇)/dt = J_v q̈ + J̇_v q̇ [m/s^2], world frame.
     """
 
     nq: int
@@ -38,6 +40,7 @@ class CasadiDynamics:
     aba: ca.Function
     tcp: ca.Function
     tcp_jacobian: ca.Function
+    tcp_acceleration: ca.Function
 
 
 def joint_axes(model: pin.Model) -> np.ndarray:
@@ -82,10 +85,12 @@ def build_dynamics(model: pin.Model, tcp_frame_id: int) -> CasadiDynamics:
     rot_world, pos_world = [None] * model.njoints, [None] * model.njoints
     lin_v, ang_v = [None] * model.njoints, [None] * model.njoints
     lin_a, ang_a = [None] * model.njoints, [None] * model.njoints
+    lin_k, ang_k = [None] * model.njoints, [None] * model.njoints  # as lin_a, ang_a, no gravity
     rot_world[0], pos_world[0] = ca.SX.eye(3), ca.SX.zeros(3)
     lin_v[0], ang_v[0] = ca.SX.zeros(3), ca.SX.zeros(3)
     lin_a[0] = ca.SX(-np.asarray(model.gravity.linear))  # a_0 = -g
     ang_a[0] = ca.SX(-np.asarray(model.gravity.angular))
+    lin_k[0], ang_k[0] = ca.SX.zeros(3), ca.SX.zeros(3)
     for i in range(1, model.njoints):
         j, p = i - 1, parents[i]
         axis = axes[j]
@@ -100,6 +105,8 @@ def build_dynamics(model: pin.Model, tcp_frame_id: int) -> CasadiDynamics:
         lin_v[i] = rot.T @ (lin_v[p] + ca.cross(ang_v[p], pos))
         ang_a[i] = rot.T @ ang_a[p] + ca.DM(axis) * qdd[j] + ca.cross(ang_v[i], s_qd)
         lin_a[i] = rot.T @ (lin_a[p] + ca.cross(ang_a[p], pos)) + ca.cross(lin_v[i], s_qd)
+        ang_k[i] = rot.T @ ang_k[p] + ca.DM(axis) * qdd[j] + ca.cross(ang_v[i], s_qd)
+        lin_k[i] = rot.T @ (lin_k[p] + ca.cross(ang_k[p], pos)) + ca.cross(lin_v[i], s_qd)
 
     # Body forces f_i = I a_i + v_i x* I v_i, then the backward pass (eq. 1).
     f_lin, f_ang = [None] * model.njoints, [None] * model.njoints
@@ -141,4 +148,10 @@ def build_dynamics(model: pin.Model, tcp_frame_id: int) -> CasadiDynamics:
     tcp = ca.Function("tcp", [q, qd], [p_world, r_world, v_world],
                       ["q", "qd"], ["p_world", "R_world_tcp", "v_world"])
     tcp_jacobian = ca.Function("tcp_jacobian", [q], [ca.jacobian(p_world, q)], ["q"], ["J_v"])
-    return CasadiDynamics(nv, rnea, aba, tcp, tcp_jacobian)
+    # Classical acceleration of the TCP point: the spatial acceleration (without gravity)
+    # moved to the point, plus ω × v of the point.
+    v_point = lin_v[jf] + ca.cross(ang_v[jf], p_f)
+    a_point = lin_k[jf] + ca.cross(ang_k[jf], p_f) + ca.cross(ang_v[jf], v_point)
+    tcp_acceleration = ca.Function("tcp_acceleration", [q, qd, qdd], [rot_world[jf] @ a_point],
+                                   ["q", "qd", "qdd"], ["a_world"])
+    return CasadiDynamics(nv, rnea, aba, tcp, tcp_jacobian, tcp_acceleration)

@@ -73,6 +73,7 @@ class OptimalTrajectory:
     tcp_speed_grid_mps: np.ndarray  # (K,) ‖J_v q̇‖ at the grid points [m/s]
     max_path_deviation_m: float  # max distance of dense TCP samples from the waypoint curve [m]
     stats: SolverStats
+    max_path_curvature_per_m: float = float("nan")  # max TCP path curvature, dense samples [1/m]
 
     @property
     def duration_s(self) -> float:

@@ -27,10 +27,25 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   boundary nodes included. With ``ramp_end_stages=False`` (the strict reading) the equality holds
   at every grid point except the two rest nodes. The constraints are written squared,
   ‖J_v q̇‖² − v_d² (smooth at q̇ = 0).
-- **Stage length (eqs. 6-7)** l_p = v_d n_p Δt_p is not imposed: with ‖J_v q̇‖ = v_d at every
-  grid point of a stage it holds to collocation accuracy, and as an extra equality it would be
-  slightly inconsistent (the chord sum of eq. 6 is shorter than the arc). On the end stages it
-  does not apply (the speed there is below v_d).
+- **Stage length (eq. 7)** l_p = v_d n_p Δt_p on every constant-speed stage, l_p the arc
+  length of the waypoint curve's piece p (eq. 6's chord sum is the discrete stand-in for it;
+  ``stage_length=True``, default). Without it the 1 mm tolerance tube leaves each stage's path
+  length free, and the minimum-time solution redistributes length between stages (up to 3 %
+  longer on the stages whose joint motion is hardest, shorter on the others: the same v_d then
+  buys those joints more time) with a corner at every waypoint where a detour starts or ends:
+  curvature ~190 1/m against 6.2 1/m for the part, for 3.4 % more v_d on the UR10 blade plan
+  (docs/paper.md §2, "Why the optimal path has corners"). On the end stages it does not apply
+  (the speed there is below v_d).
+- **Path curvature (beyond the paper).** κ = ‖v × a‖ / ‖v‖³ of the TCP path (v = J_v q̇,
+  a = J_v q̈ + J̇_v q̇) is bounded by ``curvature_bound`` (per stage: a multiple of the waypoint
+  curve's own curvature there plus an allowance), written ‖v × a‖² ≤ κ_max² ‖v‖⁶. Like the
+  midpoint torques it is a lazy constraint: after a solve the curvature is checked on dense
+  samples of eq. 12, rows are added (grid points and midpoints) on the intervals over the bound
+  and the problem is solved again from the solution, multipliers included, until no interval
+  without rows is over (at most ``_MAX_SOLVES`` solves). Between the knots the curvature may exceed
+  the bound (by up to ~10 % on the blade plans, as q̈ exceeds its bound between knots);
+  ``OptimalTrajectory.max_path_curvature_per_m`` reports the dense maximum. Stage length alone
+  leaves wiggles of up to ~40 1/m within the tube.
 - **Path tolerance (beyond the paper).** Between waypoints the optimizer reshapes the TCP path.
   With ``path_tolerance_m`` (default 1 mm, ``None`` disables) the TCP at every grid point and
   midpoint must lie within the tolerance of the waypoint curve: the cubic spline through the
@@ -82,12 +97,50 @@ from planners.trajectory import (
 )
 
 DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
+_CURVATURE_SAMPLES = 10  # dense samples per interval of the curvature check
+_CURVATURE_SLACK = 0.02  # relative excess of the dense curvature that adds rows / tightens
+_CURVATURE_MIN_SPEED = 0.05  # the check skips samples slower than this fraction of v_d
+_MAX_SOLVES = 4  # lazy rounds (midpoint torque, curvature) before giving up on the check
 SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece (extrapolated)
 _DT_REF_S = 0.01  # Δt variables are scaled by this (the paper's initial Δt)
 _JIT_MIN_GRID = 200  # automatic jit pays for its compile time (~1 s, then cached) on large grids
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 MIDPOINT_TORQUE_MODES = ("on-violation", "always")
 _MIDPOINT_TORQUE_SLACK = 1e-6  # relative excess of a midpoint torque that triggers the re-solve
+
+
+@dataclass(frozen=True)
+class CurvatureBound:
+    """Bound on the TCP path's curvature [1/m]: on each run of stages (consecutive stages that
+    are all constant-speed, or all not: a raster's passes and its turns, the weave's interior
+    and its two end stages) ``relative`` × the largest curvature of the waypoint curve over
+    the run + ``allowance_per_m``.
+
+    The tool should turn no sharper than the part's own path asks, with a margin: on the UR10
+    blade weave (waypoint curve ≤ 6.2 1/m) the defaults allow ≤ 10.3 1/m.
+    """
+
+    relative: float = 1.5
+    allowance_per_m: float = 1.0  # [1/m]
+
+    def __post_init__(self) -> None:
+        for name in ("relative", "allowance_per_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise PlanningError(f"CurvatureBound.{name} must be >= 0 and finite, got {value}")
+        if self.relative == 0.0 and self.allowance_per_m == 0.0:
+            raise PlanningError("CurvatureBound: relative and allowance_per_m are both 0 "
+                                "(a straight path only)")
+
+    def per_stage(self, curve: CubicSpline, constant_speed: np.ndarray) -> np.ndarray:
+        """κ_max of each stage [1/m] for the waypoint ``curve`` (one piece per stage) and the
+        stages' constant-speed flags (which make the runs)."""
+        kappa = np.array([_max_curvature(curve, a, b)
+                          for a, b in zip(curve.x[:-1], curve.x[1:], strict=True)])
+        flags = np.asarray(constant_speed, dtype=bool)
+        run = np.concatenate([[0], np.cumsum(flags[1:] != flags[:-1])])
+        run_max = np.array([kappa[run == r].max() for r in range(run[-1] + 1)])
+        return self.relative * run_max[run] + self.allowance_per_m
 
 
 @dataclass(frozen=True)
@@ -171,6 +224,8 @@ def plan_time_optimal(
     ramp_end_stages: bool = True,
     constant_speed_stages: Sequence[bool] | np.ndarray | None = None,
     path_tolerance_m: float | None = 1e-3,
+    stage_length: bool = True,
+    curvature_bound: CurvatureBound | None = None,
     exact_hessian: bool = True,
     tolerance: float = 1e-8,
     max_iterations: int = 1000,
@@ -197,6 +252,12 @@ def plan_time_optimal(
             (a raster's passes at v_d, its turns free below it).
         path_tolerance_m: max TCP distance from the waypoint curve at grid points and
             midpoints [m]; ``None`` disables the constraint.
+        stage_length: impose eq. 7 on the constant-speed stages (l_p the waypoint curve's
+            arc length of the stage); ``False``: the stages' path lengths are free.
+        curvature_bound: bound on the TCP path's curvature (lazy, see the module docstring),
+            e.g. ``CurvatureBound()`` (the planned task's); ``None`` (default): unbounded
+            (with ``stage_length`` the path still wiggles at up to ~40 1/m within the tube on
+            the blade). The bound costs 4-6x the solve time (UR10 blade: 35 s against 6 s).
         exact_hessian: exact Hessian of the Lagrangian, else IPOPT's limited-memory BFGS.
         tolerance: IPOPT ``tol`` (and ``constr_viol_tol``).
         max_iterations: IPOPT iteration limit.
@@ -218,6 +279,9 @@ def plan_time_optimal(
         PlanningError: bad input (naming the cause) or a failed solve (naming the IPOPT status
             and the most violated constraint group).
     """
+    if curvature_bound is not None and not isinstance(curvature_bound, CurvatureBound):
+        raise PlanningError(f"curvature_bound must be a CurvatureBound or None, got "
+                            f"{curvature_bound!r}")
     t_start = time.perf_counter()
     waypoints = validate_waypoints(robot, waypoints_q)
     n_stages = waypoints.shape[0] - 1
@@ -249,19 +313,31 @@ def plan_time_optimal(
     with_midpoint_torque = midpoint_torque == "always"
     options = _ipopt_options(exact_hessian, tolerance, max_iterations, verbose)
     options.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
-    build_time, solve_time, iterations, solves, x_start, t_build = 0.0, 0.0, 0, 0, None, t_start
+    stage_kappa = (curvature_bound.per_stage(curve, _constant_speed_stages(layout, constrained))
+                   if curvature_bound is not None
+                   else np.full(n_stages, np.inf))
+    interval_kappa = stage_kappa[layout.stage_of_interval]  # bound per interval [1/m]
+    curved = np.zeros(layout.n_grid - 1, dtype=bool)  # intervals with curvature rows
+    build_time, solve_time, iterations, solves, t_build = 0.0, 0.0, 0, 0, t_start
+    warm = None  # (x, multipliers by constraint group, λ_x) of the previous solve
     while True:
         built = _build_nlp(dyn, robot, layout, waypoints, guess, curve, constrained, ramp,
                            tau_max, (lo_dt, hi_dt), path_tolerance_m, use_jit, cache_dir,
-                           with_midpoint_torque)
+                           with_midpoint_torque, stage_length,
+                           (curved, interval_kappa) if curved.any() else None)
         nlp = built.nlp
-        solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, {
-            **options, **(nlp.options if exact_hessian else {"jac_g": nlp.options["jac_g"]})})
+        solver_options = {**options, **(nlp.options if exact_hessian
+                                        else {"jac_g": nlp.options["jac_g"]})}
+        start = {"x0": built.x0}
+        if warm is not None:  # from the previous solution, its multipliers included
+            solver_options.update(_WARM_START)
+            start = {"x0": warm[0], "lam_x0": warm[2],
+                     "lam_g0": _multipliers_by_group(nlp, warm[1])}
+        solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, solver_options)
         build_time += time.perf_counter() - t_build
 
         t_solve = time.perf_counter()
-        sol = solver(x0=built.x0 if x_start is None else x_start, lbx=built.lbx, ubx=built.ubx,
-                     lbg=nlp.lbg, ubg=nlp.ubg)
+        sol = solver(**start, lbx=built.lbx, ubx=built.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         solve_time += time.perf_counter() - t_solve
         st = solver.stats()
         status = str(st["return_status"])
@@ -275,10 +351,20 @@ def plan_time_optimal(
                             layout.n_variables, int(nlp.lbg.size), solves)
         trajectory = _unpack(dyn, layout, x, constrained, curve, stats)
         excess = np.abs(trajectory.tau_mid) / tau_max - 1.0
-        if with_midpoint_torque or not success or excess.max() <= _MIDPOINT_TORQUE_SLACK:
-            return trajectory
-        # a midpoint torque is out of bounds: solve again with them bounded, from here
-        with_midpoint_torque, x_start, t_build = True, x, time.perf_counter()
+        kappa = _dense_curvature(dyn, trajectory)  # (K-1,) max over each interval [1/m]
+        over = kappa > (1.0 + _CURVATURE_SLACK) * interval_kappa
+        torque_over = not with_midpoint_torque and excess.max() > _MIDPOINT_TORQUE_SLACK
+        if not success or solves >= _MAX_SOLVES or not (torque_over or (over & ~curved).any()):
+            # done, or only intervals with rows over their bound: the rows hold it at the
+            # knots, between them the curvature may exceed it (as q̈ does)
+            return replace(trajectory, max_path_curvature_per_m=float(kappa.max()))
+        # out of bounds: solve again from here with the midpoint torques bounded and curvature
+        # rows on the intervals over their bound
+        with_midpoint_torque = with_midpoint_torque or torque_over
+        curved |= over
+        warm = (x, _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
+                np.asarray(sol["lam_x"]).ravel())
+        t_build = time.perf_counter()
 
 
 def validate_waypoints(robot: RobotModel, waypoints_q: np.ndarray) -> np.ndarray:
@@ -386,7 +472,8 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
                guess: SplineGuess, curve: CubicSpline, constrained: np.ndarray, ramp: np.ndarray,
                tau_max: np.ndarray, dt_bounds: tuple[float, float],
                path_tolerance_m: float | None, jit: bool, cache_dir: Path | None,
-               midpoint_torque: bool) -> _Nlp:
+               midpoint_torque: bool, stage_length: bool = False,
+               curvature: tuple[np.ndarray, np.ndarray] | None = None) -> _Nlp:
     n, nz, k_grid = layout.n_joints, layout.n_z, layout.n_grid
     n_points = 2 * k_grid - 1
     idx_grid, idx_mid, idx_dt, idx_v = _indices(layout)
@@ -457,6 +544,39 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
         blocks.append(_block("path tolerance (TCP within tol of the waypoint curve)", "path",
                              [q, par], deviation, idx_points[:n], params, -np.inf, 1.0))
 
+    # eq. 7: l_p = v_d n_p Δt_p on the constant-speed stages, l_p the waypoint curve's arc
+    # length of the stage (relative: (v_d n_p Δt_p − l_p) / l_p = 0).
+    speed_stages = _constant_speed_stages(layout, constrained)
+    if stage_length and speed_stages.any():
+        stages = np.flatnonzero(speed_stages)
+        loc, par = ca.SX.sym("l", 2), ca.SX.sym("par", 2)  # (Δt_p, v_d), (l_p, n_p)
+        length = (par[1] * _DT_REF_S * loc[0] * loc[1] - par[0]) / par[0]
+        var = np.vstack([idx_dt[stages], np.full(stages.size, idx_v)])
+        params = np.vstack([_piece_lengths(curve)[stages], layout.intervals[stages]])
+        blocks.append(_block("stage length (eq. 7, l_p = v_d n_p Δt_p)", "stage_length",
+                             [loc, par], length, var, params, 0.0, 0.0))
+
+    # Path curvature: ‖v × a‖² ≤ κ_max² ‖v‖⁶ (κ = ‖v × a‖ / ‖v‖³) at the grid points and
+    # midpoints of the intervals in ``curvature``, scaled by 1 / (κ_max² v_guess⁶).
+    if curvature is not None:
+        intervals, interval_kappa = curvature
+        on_grid = np.zeros(k_grid, dtype=bool)
+        on_grid[:-1] |= intervals
+        on_grid[1:] |= intervals
+        on_grid[[0, k_grid - 1]] = False  # rest: v = 0
+        bound_grid = np.full(k_grid, np.inf)
+        bound_grid[:-1] = interval_kappa
+        bound_grid[1:] = np.minimum(bound_grid[1:], interval_kappa)
+        points = np.concatenate([on_grid, intervals])
+        bound = np.concatenate([bound_grid, interval_kappa])[points]
+        v_tcp = dyn.tcp(z[:n], z[n:2 * n])[2]
+        a_tcp = dyn.tcp_acceleration(z[:n], z[n:2 * n], z[2 * n:])
+        par = ca.SX.sym("par", 2)  # κ_max², 1 / (κ_max² v_guess⁶)
+        excess = (ca.sumsqr(ca.cross(v_tcp, a_tcp)) - par[0] * ca.sumsqr(v_tcp) ** 3) * par[1]
+        params = np.vstack([bound**2, 1.0 / (bound**2 * v_guess**6)])
+        blocks.append(_block("path curvature (|v x a| <= kappa_max |v|^3)", "curvature",
+                             [z, par], excess, idx_points[:, points], params, -np.inf, 0.0))
+
     # Variable bounds: limits, waypoints (eq. 8), rest at both ends (eq. 4), Δt_p.
     lower = np.concatenate([robot.position_lower, -robot.velocity_limits,
                             -robot.acceleration_limits])
@@ -479,6 +599,71 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
     weights[idx_dt] = _DT_REF_S * layout.intervals  # eq. 11: T_f = Σ_p n_p Δt_p
     nlp = assemble_nlp(layout.n_variables, weights, blocks, jit, cache_dir)
     return _Nlp(nlp, np.clip(x0, lbx, ubx), lbx, ubx)
+
+
+_WARM_START = {  # IPOPT from a previous solution and its multipliers: keep them, do not push
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-6,
+    "ipopt.warm_start_slack_bound_push": 1e-6,
+    "ipopt.warm_start_mult_bound_push": 1e-6,
+}
+
+
+def _multipliers_of_groups(nlp: BlockNlp, lam_g: np.ndarray) -> dict[str, np.ndarray]:
+    return {group.name: lam_g[group.start:group.stop] for group in nlp.groups}
+
+
+def _multipliers_by_group(nlp: BlockNlp, previous: dict[str, np.ndarray]) -> np.ndarray:
+    """λ_g for ``nlp`` from a previous solve's multipliers: a group of the same size keeps its
+    values, a new or resized one (the curvature rows, the midpoint torques) starts at 0."""
+    lam = np.zeros(nlp.lbg.size)
+    for group in nlp.groups:
+        old = previous.get(group.name)
+        if old is not None and old.size == group.stop - group.start:
+            lam[group.start:group.stop] = old
+    return lam
+
+
+def _constant_speed_stages(layout: _Layout, constrained: np.ndarray) -> np.ndarray:
+    """Stages whose interior grid points all have ‖J_v q̇‖ = v_d (eq. 9) imposed."""
+    return np.array([constrained[layout.waypoint_index[p] + 1:layout.waypoint_index[p + 1]].all()
+                     and constrained[layout.waypoint_index[p]] and
+                     constrained[layout.waypoint_index[p + 1]] for p in range(layout.n_stages)])
+
+
+def _piece_lengths(curve: CubicSpline) -> np.ndarray:
+    """Arc length [m] of each piece of ``curve`` (8-point Gauss–Legendre)."""
+    nodes, weights = np.polynomial.legendre.leggauss(8)
+    half = 0.5 * np.diff(curve.x)
+    mid = 0.5 * (curve.x[1:] + curve.x[:-1])
+    phi = mid[:, None] + half[:, None] * nodes[None, :]
+    speed = np.linalg.norm(curve(phi.ravel(), 1), axis=1).reshape(phi.shape)
+    return half * (speed @ weights)
+
+
+def _max_curvature(curve: CubicSpline, a: float, b: float, samples: int = 64) -> float:
+    """Largest curvature ‖c' × c''‖ / ‖c'‖³ [1/m] of ``curve`` on [a, b]."""
+    phi = np.linspace(a, b, samples)
+    d1, d2 = curve(phi, 1), curve(phi, 2)
+    return float(np.max(np.linalg.norm(np.cross(d1, d2), axis=1)
+                        / np.linalg.norm(d1, axis=1) ** 3))
+
+
+def _dense_curvature(dyn: CasadiDynamics, trajectory: OptimalTrajectory) -> np.ndarray:
+    """Largest TCP path curvature ‖v × a‖ / ‖v‖³ [1/m] on ``_CURVATURE_SAMPLES`` samples of
+    eq. 12 in each interval, skipping samples slower than ``_CURVATURE_MIN_SPEED`` × v_d
+    (next to the rest ends the path direction is not defined); 0 where all are skipped."""
+    m = _CURVATURE_SAMPLES
+    t = trajectory.dense_times(m)[:-1]  # (K-1) m samples, interval k: rows k m … k m + m - 1
+    sample = trajectory.sample(t)
+    count = t.size
+    v = np.asarray(dyn.tcp.map(count)(sample.q.T, sample.qd.T)[2]).T
+    a = np.asarray(dyn.tcp_acceleration.map(count)(sample.q.T, sample.qd.T, sample.qdd.T)).T
+    speed = np.linalg.norm(v, axis=1)
+    fast = speed >= _CURVATURE_MIN_SPEED * trajectory.speed_mps
+    kappa = np.where(fast, np.linalg.norm(np.cross(v, a), axis=1)
+                     / np.where(fast, speed, 1.0) ** 3, 0.0)
+    return kappa.reshape(-1, m).max(axis=1)
 
 
 def _block(name: str, fid: str, inputs: list, expr: ca.SX, var_index: np.ndarray,

@@ -60,6 +60,24 @@ def test_tcp_kinematics_match_pinocchio(setup):
         np.testing.assert_allclose(v.ravel(), jac[:3] @ qd, rtol=0, atol=1e-9)
 
 
+def test_tcp_acceleration_matches_pinocchio(setup):
+    """d(J_v q̇)/dt against Pinocchio's classical frame acceleration (world-aligned), and the
+    finite difference of the TCP velocity along q(t) = q + q̇ t + q̈ t²/2 (central, h = 1e-5 s:
+    error O(h²) ≈ 1e-9 m/s² on these magnitudes)."""
+    robot, dyn = setup
+    data = robot.new_data()
+    for q, qd, qdd in _states(robot, seed=3):
+        pin.forwardKinematics(robot.model, data, q, qd, qdd)
+        expected = pin.getFrameClassicalAcceleration(
+            robot.model, data, robot.tcp_frame_id, pin.LOCAL_WORLD_ALIGNED).linear
+        a = np.asarray(dyn.tcp_acceleration(q, qd, qdd)).ravel()
+        np.testing.assert_allclose(a, expected, rtol=0, atol=1e-9)
+        h = 1e-5
+        v_plus, v_minus = (np.asarray(dyn.tcp(q + qd * t + 0.5 * qdd * t**2, qd + qdd * t)[2])
+                           .ravel() for t in (h, -h))
+        np.testing.assert_allclose(a, (v_plus - v_minus) / (2 * h), rtol=0, atol=1e-6)
+
+
 def test_joint_axes_read_from_model():
     robot = load_robot("ur10")
     np.testing.assert_array_equal(joint_axes(robot.model)[0], [0.0, 0.0, 1.0])  # RZ pan

@@ -15,9 +15,10 @@ from planners.errors import PlanningError
 from planners.nlp_blocks import compiler_available
 from planners.robot import load_robot
 from planners.trajectory import distance_to_curve, waypoint_curve
-from planners.trajectory_optimization import plan_time_optimal
+from planners.trajectory_optimization import CurvatureBound, plan_time_optimal
 
 N_INTERVALS = 4
+BETWEEN_KNOTS = 1.15  # curvature over its bound between the knots (see the curvature test)
 
 
 @pytest.fixture(scope="module")
@@ -266,3 +267,72 @@ def test_amf_ordering_gives_the_plan_of_mumps_automatic_choice(robot, waypoints,
     for name in ("q_grid", "qd_grid", "qdd_grid", "q_mid", "qd_mid", "qdd_mid"):
         np.testing.assert_allclose(getattr(auto, name), getattr(solved, name), atol=1e-6)
     np.testing.assert_allclose(auto.t_grid, solved.t_grid, atol=1e-8)
+
+
+def test_stage_length_is_the_waypoint_curve_arc_length(solved, robot, waypoints):
+    """Eq. 7 on the constant-speed stage: v_d n_p Δt_p equals the arc length of the waypoint
+    curve's piece, measured here independently as a 20 000-chord polyline (relative error
+    ~1e-9 on this 5 cm piece, against the solver's 1e-8 scaled residual)."""
+    points = np.array([robot.tcp_pose(q).translation for q in waypoints])
+    curve = waypoint_curve(points)
+    phi = np.linspace(curve.x[1], curve.x[2], 20001)
+    arc = np.sum(np.linalg.norm(np.diff(curve(phi), axis=0), axis=1))
+    assert solved.speed_mps * N_INTERVALS * solved.stage_dt_s[1] == pytest.approx(arc, rel=1e-7)
+
+
+def test_curvature_bound_values_are_checked():
+    with pytest.raises(PlanningError, match="relative must be >= 0"):
+        CurvatureBound(relative=-1.0)
+    with pytest.raises(PlanningError, match="both 0"):
+        CurvatureBound(relative=0.0, allowance_per_m=0.0)
+    with pytest.raises(PlanningError, match="must be a CurvatureBound"):
+        plan_time_optimal(load_robot("ur5"), np.zeros((2, 6)), curvature_bound=10.0)
+
+
+@pytest.mark.slow
+def test_curvature_bound_holds_between_the_knots():
+    """The UR5 blade weave (44 waypoints, 10 intervals per stage) planned with the default
+    ``CurvatureBound``: the TCP path's curvature κ = |v × a| / |v|³, from Pinocchio's classical
+    frame acceleration on 20 samples per interval of eq. 12 (the planner checks 10, with CasADi
+    kinematics), is within ``BETWEEN_KNOTS`` of the bound wherever the tool moves faster than
+    a quarter of v_d (next to the rest ends, where the planner checks from 5 % of v_d, the rows
+    hold at the knots and the last interval bends up to 30 % more between them). The rows hold
+    it at the knots; between them the quadratic q̈ of eq. 12 can bend the path ~10 % more
+    (measured 10 % on the 7-waypoint weave), as q̈ itself exceeds its bound between knots.
+    Without the bound the same problem bends several times as sharply."""
+    from planners.parts import default_workpiece
+    from planners.programs import weave_waypoints
+
+    ur5 = load_robot("ur5")
+    q = weave_waypoints(ur5, workpiece=default_workpiece("ur5")).q
+    bound = CurvatureBound()
+    free = plan_time_optimal(ur5, q)
+    bounded = plan_time_optimal(ur5, q, curvature_bound=bound)
+    curve = waypoint_curve(np.array([ur5.tcp_pose(qi).translation for qi in q]))
+    kappa_max = bound.per_stage(curve, np.array([False, *([True] * (len(q) - 3)), False]))
+
+    def curvature(traj):
+        t = traj.dense_times(20)
+        sample = traj.sample(t)
+        data = ur5.new_data()
+        out = np.zeros(t.size)
+        for i, (qi, vi, ai) in enumerate(zip(sample.q, sample.qd, sample.qdd, strict=True)):
+            pin.forwardKinematics(ur5.model, data, qi, vi, ai)
+            pin.updateFramePlacements(ur5.model, data)
+            v = pin.getFrameVelocity(ur5.model, data, ur5.tcp_frame_id,
+                                     pin.LOCAL_WORLD_ALIGNED).linear
+            a = pin.getFrameClassicalAcceleration(ur5.model, data, ur5.tcp_frame_id,
+                                                  pin.LOCAL_WORLD_ALIGNED).linear
+            speed = np.linalg.norm(v)
+            if speed >= 0.25 * traj.speed_mps:
+                out[i] = np.linalg.norm(np.cross(v, a)) / speed**3
+        stage = np.clip(np.searchsorted(traj.t_grid[traj.waypoint_index], t, "right") - 1,
+                        0, traj.n_stages - 1)
+        return out, stage
+
+    kappa, stage = curvature(bounded)
+    assert np.all(kappa <= BETWEEN_KNOTS * kappa_max[stage])
+    assert bounded.max_path_curvature_per_m <= BETWEEN_KNOTS * kappa_max.max()
+    kappa_free, _ = curvature(free)
+    assert kappa_free.max() > 3.0 * kappa_max.max()
+    assert bounded.speed_mps >= 0.9 * free.speed_mps
