@@ -1,7 +1,9 @@
 """The default task: the paper's planned path on the blade, shipped as package data.
 
-waypoints (``planners.programs.weave_waypoints``) → time-optimal trajectory (``planners``) →
-Cartesian path at v_d (Algorithm 1). Planning takes seconds, so the result ships in
+waypoints (``planners.programs.weave_waypoints``) → time-optimal trajectory (``planners``, with
+the stage length of eq. 7 and the path curvature bounded by the default ``CurvatureBound``) →
+Cartesian path at v_d (Algorithm 1 on the trajectory's dense samples). Planning takes seconds,
+so the result ships in
 ``surface_finish_env/data/<robot>_planned_task.npz``, written by
 ``scripts/regenerate_planned_tasks.py``; ``tests/test_planned_task.py`` checks that it
 matches a fresh plan.
@@ -33,14 +35,15 @@ class PlannedTaskData:
 
     Two path geometries, both at the optimizer's v_d:
 
-    - ``"waypoints"`` (default): Algorithm 1 on the TCP poses of the joint waypoints, which the
-      optimal trajectory passes exactly; it is the curve the planner's path tolerance refers
-      to (the optimal path stays within ``path_tolerance_m`` = 1 mm of it).
-    - ``"trajectory"``: Algorithm 1 on the paper's dense FK samples of the optimal trajectory
-      (eq. 12). Minimum time with constant speed makes that path nearly straight between
-      waypoints with a sharp turn at each (curvature ~100 1/m on the blade, against ~5 1/m for
-      the part itself): the paper's construction, kept for comparison, but not a path a tool
-      should be asked to follow at v_d.
+    - ``"trajectory"`` (default, ``task="planned"``): Algorithm 1 on the paper's dense FK
+      samples of the optimal trajectory (eq. 12), the paper's construction. Planned by
+      ``plan_weave_task`` its curvature is bounded by the part's (≤ 11.4 1/m on the UR10
+      blade, whose waypoint curve has 6.2 1/m); planned without the bound it turns sharply at
+      the waypoints (docs/paper.md §2).
+    - ``"waypoints"`` (``task="planned-waypoints"``): Algorithm 1 on the TCP poses of the
+      joint waypoints, which the optimal trajectory passes exactly; it is the curve the
+      planner's path tolerance refers to (the optimal path stays within ``path_tolerance_m``
+      = 1 mm of it).
     """
 
     robot: str
@@ -52,7 +55,7 @@ class PlannedTaskData:
     torque_fraction: float
     max_path_deviation_m: float  # of the optimal path from the waypoint curve [m]
 
-    def task(self, path_source: str = "waypoints",
+    def task(self, path_source: str = "trajectory",
              workpiece: Workpiece | None = None) -> FinishingTask:
         """The finishing task with the path from ``path_source`` (``PATH_SOURCES``) on
         ``workpiece`` (the part the plan was made for; default: the blade at the robot's
@@ -92,7 +95,7 @@ def shipped_task_file(robot_name: str) -> Path:
                     / f"{robot_name}_planned_task.npz"))
 
 
-def planned_task(robot_name: str, path_source: str = "waypoints") -> FinishingTask:
+def planned_task(robot_name: str, path_source: str = "trajectory") -> FinishingTask:
     """The shipped planned task of ``robot_name`` (no planning at run time)."""
     file = shipped_task_file(robot_name)
     if not file.is_file():
@@ -107,13 +110,15 @@ def plan_weave_task(
     torque_fraction: float = DEFAULT_TORQUE_FRACTION, **planner_options,
 ):
     """Plan the weave on ``workpiece`` (default: the blade at the robot's default placement)
-    from scratch: (PlannedTaskData, OptimalTrajectory)."""
-    from planners.trajectory_optimization import plan_time_optimal
+    from scratch, the path curvature bounded (default ``CurvatureBound``; ``planner_options``
+    go to ``plan_time_optimal`` and may override it): (PlannedTaskData, OptimalTrajectory)."""
+    from planners.trajectory_optimization import CurvatureBound, plan_time_optimal
 
     workpiece = default_workpiece(robot.name) if workpiece is None else workpiece
     waypoints = weave_waypoints(robot, count, workpiece)
+    options = {"curvature_bound": CurvatureBound(), **planner_options}  # a smooth path
     trajectory = plan_time_optimal(robot, waypoints.q, torque_fraction=torque_fraction,
-                                   **planner_options)
+                                   **options)
     points, axes = trajectory.cartesian_samples(robot)
     data = PlannedTaskData(robot.name, trajectory.speed_mps, points, axes, waypoints.q,
                            trajectory.duration_s, torque_fraction,

@@ -40,23 +40,26 @@ def test_waypoint_path_passes_the_waypoints_at_v_d(shipped):
                                atol=1e-9)
 
 
-def test_trajectory_path_stays_near_the_waypoint_path_but_turns_sharply(shipped):
-    """Why the env follows the waypoint curve: the optimal trajectory's own path lies within
-    the planner's 1 mm tolerance of it, but runs straight between waypoints and turns at each
-    one, with a curvature far above the part's."""
-    smooth, sharp = shipped.task("waypoints").path, shipped.task("trajectory").path
-    s = np.linspace(0.0, sharp.duration_s, 4000)
-    distance = np.array([smooth.project(p).distance_m for p in sharp.position(s[::20])])
-    assert distance.max() <= shipped.max_path_deviation_m + 1e-5
+@pytest.mark.parametrize("robot_name", ["ur10", "ur5"])
+def test_trajectory_path_is_smooth_and_near_the_waypoint_path(robot_name):
+    """The default task's path (the optimizer's own, Algorithm 1 on its dense samples) lies
+    within the planner's 1 mm tolerance of the waypoint curve and, planned with the curvature
+    bound (1.5 x the waypoint curve's + 1 1/m, checked on dense samples of eq. 12 with 2 %
+    slack), bends at most 2 x as sharply as the waypoint curve over its whole length, rest
+    ends included; Algorithm 1's spline through 20 samples per stage adds < 0.5 1/m (the
+    margin to 2 x is the issue's acceptance bound, not a tuning)."""
+    data = PlannedTaskData.load(shipped_task_file(robot_name))
+    curve, optimal = data.task("waypoints").path, data.task("trajectory").path
+    s = np.linspace(0.0, optimal.duration_s, 8000)
+    distance = np.array([curve.project(p).distance_m for p in optimal.position(s[::20])])
+    assert distance.max() <= data.max_path_deviation_m + 1e-5 <= 1e-3 + 1e-5
 
     def curvature(path, s):
         return np.linalg.norm(path.tangent_derivative(s), axis=1) / path.speed_mps**2
 
-    inner = slice(200, -200)  # away from the rest ends
-    k_smooth = curvature(smooth, np.linspace(0.0, smooth.duration_s, 4000))[inner]
-    k_sharp = curvature(sharp, s)[inner]
-    assert k_smooth.max() < 10.0  # [1/m]: the blade's own bending
-    assert k_sharp.max() > 5.0 * k_smooth.max()
+    k_curve = curvature(curve, np.linspace(0.0, curve.duration_s, 8000))
+    assert k_curve.max() < 10.0  # [1/m]: the blade's own bending
+    assert curvature(optimal, s).max() <= 2.0 * k_curve.max()
 
 
 def test_unknown_path_source_is_named(shipped):

@@ -13,7 +13,7 @@ class ControllerGains:
     """Every gain of ``PathFollowingController`` (and the force loop shared with the baseline).
 
     Defaults: UR10, 125 Hz joint-velocity control, servo lag 5-9 ms, pad 4000 N/m, f_d = 10 N,
-    tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.26 m/s, the
+    tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.25 m/s, the
     ``speed_mean_mps`` of ``surface-finish evaluate``). Derivations are in the docstrings of the
     modules named per group.
     """
