@@ -98,7 +98,7 @@ from planners.trajectory import (
 
 DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
 _CURVATURE_SAMPLES = 10  # dense samples per interval of the curvature check
-_CURVATURE_SLACK = 0.02  # relative excess of the dense curvature that adds rows / tightens
+_CURVATURE_SLACK = 0.02  # relative excess of the dense curvature that adds rows
 _CURVATURE_MIN_SPEED = 0.05  # the check skips samples slower than this fraction of v_d
 _MAX_SOLVES = 4  # lazy rounds (midpoint torque, curvature) before giving up on the check
 SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece (extrapolated)
@@ -257,7 +257,7 @@ def plan_time_optimal(
         curvature_bound: bound on the TCP path's curvature (lazy, see the module docstring),
             e.g. ``CurvatureBound()`` (the planned task's); ``None`` (default): unbounded
             (with ``stage_length`` the path still wiggles at up to ~40 1/m within the tube on
-            the blade). The bound costs 4-6x the solve time (UR10 blade: 35 s against 6 s).
+            the blade). The bound costs 4-6x the solve time (UR10 blade: 30 s against 5 s).
         exact_hessian: exact Hessian of the Lagrangian, else IPOPT's limited-memory BFGS.
         tolerance: IPOPT ``tol`` (and ``constr_viol_tol``).
         max_iterations: IPOPT iteration limit.

@@ -1,7 +1,7 @@
 """The default task: the paper's planned path on the blade, shipped as package data.
 
 waypoints (``planners.programs.weave_waypoints``) → time-optimal trajectory (``planners``, with
-the stage length of eq. 7 and the path curvature bounded by the default ``CurvatureBound``) →
+the stage length of eq. 7, and for the shipped plans the path curvature bounded) →
 Cartesian path at v_d (Algorithm 1 on the trajectory's dense samples). Planning takes seconds,
 so the result ships in
 ``surface_finish_env/data/<robot>_planned_task.npz``, written by
@@ -35,12 +35,12 @@ class PlannedTaskData:
 
     Two path geometries, both at the optimizer's v_d:
 
-    - ``"trajectory"`` (default, ``task="planned"``): Algorithm 1 on the paper's dense FK
-      samples of the optimal trajectory (eq. 12), the paper's construction. Planned by
-      ``plan_weave_task`` its curvature is bounded by the part's (≤ 11.4 1/m on the UR10
-      blade, whose waypoint curve has 6.2 1/m); planned without the bound it turns sharply at
-      the waypoints (docs/paper.md §2).
-    - ``"waypoints"`` (``task="planned-waypoints"``): Algorithm 1 on the TCP poses of the
+    - ``"trajectory"`` (``task="planned-trajectory"``): Algorithm 1 on the paper's dense FK
+      samples of the optimal trajectory (eq. 12), the paper's construction. The shipped plans
+      bound its curvature (``shipped_planner_options``: ≤ 11.4 1/m on the UR10 blade, whose
+      waypoint curve has 6.2 1/m); planned with eq. 7 only it wiggles (up to ~40 1/m inside,
+      a curl at the rest ends; docs/paper.md §2).
+    - ``"waypoints"`` (default, ``task="planned"``): Algorithm 1 on the TCP poses of the
       joint waypoints, which the optimal trajectory passes exactly; it is the curve the
       planner's path tolerance refers to (the optimal path stays within ``path_tolerance_m``
       = 1 mm of it).
@@ -55,7 +55,7 @@ class PlannedTaskData:
     torque_fraction: float
     max_path_deviation_m: float  # of the optimal path from the waypoint curve [m]
 
-    def task(self, path_source: str = "trajectory",
+    def task(self, path_source: str = "waypoints",
              workpiece: Workpiece | None = None) -> FinishingTask:
         """The finishing task with the path from ``path_source`` (``PATH_SOURCES``) on
         ``workpiece`` (the part the plan was made for; default: the blade at the robot's
@@ -95,7 +95,7 @@ def shipped_task_file(robot_name: str) -> Path:
                     / f"{robot_name}_planned_task.npz"))
 
 
-def planned_task(robot_name: str, path_source: str = "trajectory") -> FinishingTask:
+def planned_task(robot_name: str, path_source: str = "waypoints") -> FinishingTask:
     """The shipped planned task of ``robot_name`` (no planning at run time)."""
     file = shipped_task_file(robot_name)
     if not file.is_file():
@@ -105,20 +105,28 @@ def planned_task(robot_name: str, path_source: str = "trajectory") -> FinishingT
     return PlannedTaskData.load(file).task(path_source)
 
 
+def shipped_planner_options() -> dict:
+    """``plan_time_optimal`` options of the shipped blade plans: the path curvature bounded
+    (``CurvatureBound()``), so that the optimizer's own path is smooth at the part's scale."""
+    from planners.trajectory_optimization import CurvatureBound
+
+    return {"curvature_bound": CurvatureBound()}
+
+
 def plan_weave_task(
     robot: RobotModel, workpiece: Workpiece | None = None, count: int = DEFAULT_WAYPOINT_COUNT,
     torque_fraction: float = DEFAULT_TORQUE_FRACTION, **planner_options,
 ):
     """Plan the weave on ``workpiece`` (default: the blade at the robot's default placement)
-    from scratch, the path curvature bounded (default ``CurvatureBound``; ``planner_options``
-    go to ``plan_time_optimal`` and may override it): (PlannedTaskData, OptimalTrajectory)."""
-    from planners.trajectory_optimization import CurvatureBound, plan_time_optimal
+    from scratch with ``planner_options`` for ``plan_time_optimal`` (the shipped blade plans:
+    ``shipped_planner_options()``; parts planned on the fly: eq. 7 only, as the curvature bound
+    costs minutes there): (PlannedTaskData, OptimalTrajectory)."""
+    from planners.trajectory_optimization import plan_time_optimal
 
     workpiece = default_workpiece(robot.name) if workpiece is None else workpiece
     waypoints = weave_waypoints(robot, count, workpiece)
-    options = {"curvature_bound": CurvatureBound(), **planner_options}  # a smooth path
     trajectory = plan_time_optimal(robot, waypoints.q, torque_fraction=torque_fraction,
-                                   **options)
+                                   **planner_options)
     points, axes = trajectory.cartesian_samples(robot)
     data = PlannedTaskData(robot.name, trajectory.speed_mps, points, axes, waypoints.q,
                            trajectory.duration_s, torque_fraction,

@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from planners.robot import load_robot
-from surface_finish_env.planned_task import PlannedTaskData, plan_weave_task, shipped_task_file
+from surface_finish_env.planned_task import (
+    PlannedTaskData,
+    plan_weave_task,
+    shipped_planner_options,
+    shipped_task_file,
+)
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +22,7 @@ def test_shipped_plan_matches_the_planner(shipped):
     """Regenerate with scripts/regenerate_planned_tasks.py when this fails after a planner
     change. IPOPT converges to tol 1e-8 in the scaled variables: v_d agrees to far better
     than 1e-5 relative on any machine, and the trajectory samples to micrometres."""
-    fresh, trajectory = plan_weave_task(load_robot("ur10"))
+    fresh, trajectory = plan_weave_task(load_robot("ur10"), **shipped_planner_options())
     assert trajectory.stats.success
     assert fresh.speed_mps == pytest.approx(shipped.speed_mps, rel=1e-5)
     np.testing.assert_allclose(fresh.waypoints_q, shipped.waypoints_q, atol=1e-9)
