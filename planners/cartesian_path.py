@@ -16,6 +16,8 @@ from scipy.interpolate import CubicSpline
 
 from planners.errors import PlanningError
 
+_GAUSS_NODES = 8  # Gauss-Legendre nodes per knot interval of the arc-length integrals
+
 
 @dataclass(frozen=True)
 class PathProjection:
@@ -87,12 +89,8 @@ class ArcLengthPath:
         sigma = CubicSpline(phi, points, bc_type="not-a-knot" if len(phi) > 3 else "natural")
         dsigma = sigma.derivative()
         # s(φ) = ∫ |σ'(φ)| dφ (eqs. 17-18): Gauss-Legendre on each knot interval.
-        nodes, weights = np.polynomial.legendre.leggauss(8)
-        half = 0.5 * np.diff(phi)
-        mid = 0.5 * (phi[1:] + phi[:-1])
-        phi_q = mid[:, None] + half[:, None] * nodes[None, :]
-        speed_q = np.linalg.norm(dsigma(phi_q.ravel()), axis=1).reshape(phi_q.shape)
-        s_knots = np.concatenate([[0.0], np.cumsum(half * (speed_q @ weights))])
+        nodes, weights = np.polynomial.legendre.leggauss(_GAUSS_NODES)
+        s_knots = np.concatenate([[0.0], np.cumsum(piece_arc_lengths(sigma))])
         length = float(s_knots[-1])
         # Equal arc-length samples s_0 .. s_m'; invert s(φ) by interpolation + Newton on |σ'|.
         m = 4 * (len(points) - 1) if n_segments is None else int(n_segments)
@@ -223,6 +221,17 @@ class ArcLengthPath:
 
     def _clip(self, s: np.ndarray | float) -> np.ndarray:
         return np.clip(s, 0.0, self.duration_s)
+
+
+def piece_arc_lengths(spline: CubicSpline) -> np.ndarray:
+    """Arc length [m] of each piece of a spline in space (eqs. 17-18 between consecutive
+    knots): ``_GAUSS_NODES``-point Gauss-Legendre of |σ'(φ)| on each knot interval."""
+    nodes, weights = np.polynomial.legendre.leggauss(_GAUSS_NODES)
+    half = 0.5 * np.diff(spline.x)
+    mid = 0.5 * (spline.x[1:] + spline.x[:-1])
+    phi = mid[:, None] + half[:, None] * nodes[None, :]
+    speed = np.linalg.norm(spline(phi.ravel(), 1), axis=1).reshape(phi.shape)
+    return half * (speed @ weights)
 
 
 def _arc_length_between(dsigma, phi_knots, s_knots, phi_query, nodes, weights) -> np.ndarray:

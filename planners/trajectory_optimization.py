@@ -79,6 +79,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
+from planners.cartesian_path import piece_arc_lengths
 from planners.casadi_dynamics import CasadiDynamics, build_dynamics
 from planners.errors import PlanningError
 from planners.nlp_blocks import (
@@ -552,7 +553,7 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
         loc, par = ca.SX.sym("l", 2), ca.SX.sym("par", 2)  # (Δt_p, v_d), (l_p, n_p)
         length = (par[1] * _DT_REF_S * loc[0] * loc[1] - par[0]) / par[0]
         var = np.vstack([idx_dt[stages], np.full(stages.size, idx_v)])
-        params = np.vstack([_piece_lengths(curve)[stages], layout.intervals[stages]])
+        params = np.vstack([piece_arc_lengths(curve)[stages], layout.intervals[stages]])
         blocks.append(_block("stage length (eq. 7, l_p = v_d n_p Δt_p)", "stage_length",
                              [loc, par], length, var, params, 0.0, 0.0))
 
@@ -629,16 +630,6 @@ def _constant_speed_stages(layout: _Layout, constrained: np.ndarray) -> np.ndarr
     return np.array([constrained[layout.waypoint_index[p] + 1:layout.waypoint_index[p + 1]].all()
                      and constrained[layout.waypoint_index[p]] and
                      constrained[layout.waypoint_index[p + 1]] for p in range(layout.n_stages)])
-
-
-def _piece_lengths(curve: CubicSpline) -> np.ndarray:
-    """Arc length [m] of each piece of ``curve`` (8-point Gauss–Legendre)."""
-    nodes, weights = np.polynomial.legendre.leggauss(8)
-    half = 0.5 * np.diff(curve.x)
-    mid = 0.5 * (curve.x[1:] + curve.x[:-1])
-    phi = mid[:, None] + half[:, None] * nodes[None, :]
-    speed = np.linalg.norm(curve(phi.ravel(), 1), axis=1).reshape(phi.shape)
-    return half * (speed @ weights)
 
 
 def _max_curvature(curve: CubicSpline, a: float, b: float, samples: int = 64) -> float:
