@@ -280,6 +280,8 @@ def plan_time_optimal(
         PlanningError: bad input (naming the cause) or a failed solve (naming the IPOPT status
             and the most violated constraint group).
     """
+    if not isinstance(stage_length, (bool, np.bool_)):
+        raise PlanningError(f"stage_length must be True or False, got {stage_length!r}")
     if curvature_bound is not None and not isinstance(curvature_bound, CurvatureBound):
         raise PlanningError(f"curvature_bound must be a CurvatureBound or None, got "
                             f"{curvature_bound!r}")

@@ -287,6 +287,8 @@ def test_curvature_bound_values_are_checked():
         CurvatureBound(relative=0.0, allowance_per_m=0.0)
     with pytest.raises(PlanningError, match="must be a CurvatureBound"):
         plan_time_optimal(load_robot("ur5"), np.zeros((2, 6)), curvature_bound=10.0)
+    with pytest.raises(PlanningError, match="stage_length must be True or False"):
+        plan_time_optimal(load_robot("ur5"), np.zeros((2, 6)), stage_length="yes")
 
 
 @pytest.mark.slow
