@@ -7,7 +7,7 @@ has corners"): v_d, curvature, solve time and the controllers' tracking on it.
 For each robot's blade weave, three planner settings: the unbounded problem (stage lengths free,
 the plan shipped before), the stage length of eq. 7 alone, and eq. 7 with the default
 ``CurvatureBound`` (the shipped plans: ``planned_task.shipped_planner_options``). Each plan's
-path is Algorithm 1 on its dense samples at its v_d (``task="planned-trajectory"``); the reference
+path is Algorithm 1 on its dense samples at its v_d (``task="planned"``); the reference
 controller and the naive baseline follow it for one nominal episode. Curvature |P̄''| / v_d² of
 the path [1/m] over its whole length; the waypoint curve's is printed for scale.
 """
@@ -78,7 +78,21 @@ def main() -> None:
             env.close()
             results[f"{name}/{label}"] = row
         curve = data.task("waypoints").path
-        print(f"{name:5s} waypoint curve: curvature max {path_curvature(curve).max():.1f} 1/m")
+        kappa = path_curvature(curve)
+        print(f"{name:5s} waypoint curve (task=\"planned-waypoints\"): curvature max "
+              f"{kappa.max():.1f} 1/m")
+        row = {"speed_mps": data.speed_mps, "curvature_max_per_m": float(kappa.max()),
+               "curvature_p95_per_m": float(np.percentile(kappa, 95))}
+        env = make_scenario_env("nominal", robot=name, task=data.task("waypoints"))
+        for policy, make in (("reference", reference_policy), ("naive", naive_policy)):
+            m = evaluate_episodes(env, make(env), 1, seed=0).metrics
+            row[policy] = {k: m[k] for k in ("force_rmse_N", "path_rmse_m", "speed_rmse_rel",
+                                              "completion_rate")}
+            print(f"{name:5s} {'waypoint curve':18s} {policy:9s} {m['force_rmse_N']:8.3f} "
+                  f"{1e3 * m['path_rmse_m']:8.3f} {100 * m['speed_rmse_rel']:8.2f} "
+                  f"{m['completion_rate']:5.2f}")
+        env.close()
+        results[f"{name}/waypoint curve"] = row
         if name == args.robots[0]:
             curves["waypoint curve"] = curve
     if args.figure:

@@ -243,3 +243,33 @@ def _arc_length_between(dsigma, phi_knots, s_knots, phi_query, nodes, weights) -
     pts = mid[:, None] + half[:, None] * nodes[None, :]
     speed = np.linalg.norm(dsigma(pts.ravel()), axis=1).reshape(pts.shape)
     return s_knots[idx] + half * (speed @ weights)
+
+
+def rest_end_reversals(points_world: np.ndarray, window_m: float = 0.005) -> slice:
+    """The samples of a path from rest to rest without its reversals at the ends [index slice].
+
+    A time-optimal trajectory that starts (ends) at rest may first move backward along its
+    path inside the path tolerance (the optimizer's dense samples on a stage whose speed is
+    free: ~0.6 mm on a blade raster's first stage) before it moves forward. Algorithm 1 on
+    those samples makes a cusp, where the tangent flips and a path follower is sent backward.
+    Within the first (last) ``window_m`` [m] of chord length, the forward direction is the chord
+    from the end sample to the window's far sample; the slice starts (stops) at the sample
+    farthest behind along it, i.e. where the forward motion begins. No reversal: the whole
+    path.
+    """
+    p = np.asarray(points_world, dtype=float)
+    chords = np.linalg.norm(np.diff(p, axis=0), axis=1)
+
+    def first_forward(q: np.ndarray, c: np.ndarray) -> int:
+        far = int(np.searchsorted(np.cumsum(c), window_m))
+        far = min(max(far, 1), len(q) - 1)
+        u = q[far] - q[0]
+        norm = float(np.linalg.norm(u))
+        if norm == 0.0:
+            return 0
+        behind = (q[: far + 1] - q[0]) @ (u / norm)
+        return int(np.argmin(behind)) if behind.min() < 0.0 else 0
+
+    start = first_forward(p, chords)
+    stop = len(p) - first_forward(p[::-1], chords[::-1])
+    return slice(start, stop)

@@ -23,10 +23,12 @@ from planners.parts import DEFAULT_PART, Workpiece
 from planners.robot import ROBOT_URDFS, ToolSpec
 from surface_finish_env.mjcf import ContactParameters
 
-TASKS = ("planned", "planned-trajectory", "spline")
-"""Named tasks: the shipped plan's path at the optimizer's v_d (``planned``), the same plan's
-second geometry (``planned-trajectory``, see ``surface_finish_env.planned_task``), the waypoint
-curve at ``path_speed_mps`` without planning (``spline``)."""
+TASKS = ("planned", "planned-waypoints", "spline")
+"""Named tasks: the paper's pipeline, the optimizer's own Cartesian path at its v_d
+(``planned``; on a part planned on the fly, without the curvature bound, its waypoint curve:
+``PlannedTaskData.default_path_source``); the same plan's waypoint curve at that v_d
+(``planned-waypoints``, see ``surface_finish_env.planned_task``); the waypoint curve at
+``path_speed_mps`` without planning (``spline``)."""
 
 
 def setting(default: Any, doc: str) -> Any:

@@ -624,8 +624,8 @@ def make_task(config: SetupConfig, robot: RobotModel) -> FinishingTask:
         return PlannedTaskData.load(config.task).task(workpiece=workpiece)
     if config.task == "spline":
         return spline_task(robot, config.path_speed_mps, workpiece=workpiece)
-    if config.task in ("planned", "planned-trajectory"):
-        source = "waypoints" if config.task == "planned" else "trajectory"
+    if config.task in ("planned", "planned-waypoints"):
+        source = None if config.task == "planned" else "waypoints"  # None: the plan's default
         if _is_shipped_blade(config):
             return planned_task(robot.name, source)
         return plan_weave_task(robot, workpiece)[0].task(source, workpiece=workpiece)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.cartesian_path import ArcLengthPath
+from planners.cartesian_path import ArcLengthPath, rest_end_reversals
 from planners.parts import Workpiece, default_workpiece
 from planners.programs import DEFAULT_WAYPOINT_COUNT, weave_waypoints
 from planners.robot import RobotModel, load_robot
@@ -35,15 +35,22 @@ class PlannedTaskData:
 
     Two path geometries, both at the optimizer's v_d:
 
-    - ``"trajectory"`` (``task="planned-trajectory"``): Algorithm 1 on the paper's dense FK
-      samples of the optimal trajectory (eq. 12), the paper's construction. The shipped plans
-      bound its curvature (``shipped_planner_options``: ≤ 11.4 1/m on the UR10 blade, whose
-      waypoint curve has 6.2 1/m); planned with eq. 7 only it wiggles (up to ~40 1/m inside,
-      a curl at the rest ends; docs/paper.md §2).
-    - ``"waypoints"`` (default, ``task="planned"``): Algorithm 1 on the TCP poses of the
+    - ``"trajectory"`` (``task="planned"`` on the shipped plans): Algorithm 1 on the paper's
+      dense FK samples of the optimal trajectory (eq. 12), the paper's construction. The
+      shipped plans bound its curvature (``shipped_planner_options``: ≤ 11.4 1/m on the UR10
+      blade, whose waypoint curve has 6.2 1/m); planned with eq. 7 only it wiggles (up to
+      ~40 1/m inside the 1 mm tube; docs/paper.md §2), and a reversal at a rest end is cut
+      (``planners.cartesian_path.rest_end_reversals``).
+    - ``"waypoints"`` (``task="planned-waypoints"``): Algorithm 1 on the TCP poses of the
       joint waypoints, which the optimal trajectory passes exactly; it is the curve the
       planner's path tolerance refers to (the optimal path stays within ``path_tolerance_m``
       = 1 mm of it).
+
+    ``curvature_bounded``: the plan was made with a ``CurvatureBound``. The default path
+    (``task(None)``) is then the optimizer's own, else the waypoint curve: on a plan without
+    the bound (a part planned on the fly, ``surface-finish finish``) the wiggles inside the
+    tube cost force accuracy (blade raster, force RMSE on the passes: 1.67 N on the optimizer's
+    path against 0.25 N on the waypoint curve).
     """
 
     robot: str
@@ -54,12 +61,20 @@ class PlannedTaskData:
     duration_s: float  # of the optimal trajectory [s]
     torque_fraction: float
     max_path_deviation_m: float  # of the optimal path from the waypoint curve [m]
+    curvature_bounded: bool = False  # planned with a CurvatureBound (the default path source)
 
-    def task(self, path_source: str = "waypoints",
+    @property
+    def default_path_source(self) -> str:
+        """``"trajectory"`` where the plan bounds its path's curvature, else ``"waypoints"``."""
+        return "trajectory" if self.curvature_bounded else "waypoints"
+
+    def task(self, path_source: str | None = None,
              workpiece: Workpiece | None = None) -> FinishingTask:
-        """The finishing task with the path from ``path_source`` (``PATH_SOURCES``) on
+        """The finishing task with the path from ``path_source`` (``PATH_SOURCES``; ``None``:
+        ``default_path_source``) on
         ``workpiece`` (the part the plan was made for; default: the blade at the robot's
         default placement)."""
+        path_source = self.default_path_source if path_source is None else path_source
         if path_source == "waypoints":
             robot = load_robot(self.robot)
             poses = [robot.tcp_pose(q) for q in self.waypoints_q]
@@ -67,8 +82,9 @@ class PlannedTaskData:
             axes = np.array([T.rotation[:, 2] for T in poses])
             path = waypoint_curve_path(points, axes, self.speed_mps)
         elif path_source == "trajectory":
-            path = ArcLengthPath.from_points(self.trajectory_points_world, self.speed_mps,
-                                             tool_axes_world=self.trajectory_axes_world)
+            keep = rest_end_reversals(self.trajectory_points_world)  # no cusp at a rest end
+            path = ArcLengthPath.from_points(self.trajectory_points_world[keep], self.speed_mps,
+                                             tool_axes_world=self.trajectory_axes_world[keep])
         else:
             raise ValueError(f"unknown path_source {path_source!r}; valid: {list(PATH_SOURCES)}")
         workpiece = default_workpiece(self.robot) if workpiece is None else workpiece
@@ -80,14 +96,16 @@ class PlannedTaskData:
             trajectory_points_world=self.trajectory_points_world,
             trajectory_axes_world=self.trajectory_axes_world, waypoints_q=self.waypoints_q,
             duration_s=self.duration_s, torque_fraction=self.torque_fraction,
-            max_path_deviation_m=self.max_path_deviation_m)
+            max_path_deviation_m=self.max_path_deviation_m,
+            curvature_bounded=self.curvature_bounded)
 
     @classmethod
     def load(cls, file: str | Path) -> PlannedTaskData:
         with np.load(file) as d:
             return cls(str(d["robot"]), float(d["speed_mps"]), d["trajectory_points_world"],
                        d["trajectory_axes_world"], d["waypoints_q"], float(d["duration_s"]),
-                       float(d["torque_fraction"]), float(d["max_path_deviation_m"]))
+                       float(d["torque_fraction"]), float(d["max_path_deviation_m"]),
+                       bool(d["curvature_bounded"]) if "curvature_bounded" in d else False)
 
 
 def shipped_task_file(robot_name: str) -> Path:
@@ -95,8 +113,10 @@ def shipped_task_file(robot_name: str) -> Path:
                     / f"{robot_name}_planned_task.npz"))
 
 
-def planned_task(robot_name: str, path_source: str = "waypoints") -> FinishingTask:
-    """The shipped planned task of ``robot_name`` (no planning at run time)."""
+def planned_task(robot_name: str, path_source: str | None = None) -> FinishingTask:
+    """The shipped planned task of ``robot_name`` (no planning at run time); ``path_source``
+    ``None``: the plan's ``default_path_source`` (the optimizer's path: the shipped plans bound
+    its curvature)."""
     file = shipped_task_file(robot_name)
     if not file.is_file():
         raise FileNotFoundError(
@@ -130,5 +150,6 @@ def plan_weave_task(
     points, axes = trajectory.cartesian_samples(robot)
     data = PlannedTaskData(robot.name, trajectory.speed_mps, points, axes, waypoints.q,
                            trajectory.duration_s, torque_fraction,
-                           trajectory.max_path_deviation_m)
+                           trajectory.max_path_deviation_m,
+                           planner_options.get("curvature_bound") is not None)
     return data, trajectory

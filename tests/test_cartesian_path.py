@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from planners.cartesian_path import ArcLengthPath
+from planners.cartesian_path import ArcLengthPath, rest_end_reversals
 from planners.errors import PlanningError
 
 
@@ -85,3 +85,33 @@ def test_table_is_built_once_and_the_path_stays_frozen(path):
 def test_bad_input_raises(points, speed, message):
     with pytest.raises(PlanningError, match=message):
         ArcLengthPath.from_points(np.asarray(points, dtype=float), speed)
+
+
+def _line_with_reversals(back_start_m: float, back_end_m: float) -> np.ndarray:
+    """0.2 mm samples along x from rest to rest, first backing up ``back_start_m`` and at the
+    end running ``back_end_m`` past the last sample and back (a time-optimal rest ramp)."""
+    s = np.arange(0.0, 0.05, 2e-4)
+    back = np.linspace(0.0, -back_start_m, 8)[1:]
+    over = np.linspace(0.05, 0.05 + back_end_m, 8)
+    x = np.concatenate([[0.0], back, s[s > -back_start_m][1:] if back_start_m else s[1:],
+                        over, over[::-1][1:]])
+    return np.stack([x, 1e-3 * np.sin(30.0 * x), np.zeros_like(x)], axis=1)
+
+
+def test_rest_end_reversals_start_where_the_forward_motion_begins():
+    points = _line_with_reversals(6e-4, 3e-4)
+    keep = rest_end_reversals(points)
+    kept = points[keep]
+    # the kept samples start at the farthest point behind and stop at the farthest ahead
+    assert kept[0, 0] == pytest.approx(points[:, 0].min())
+    assert kept[-1, 0] == pytest.approx(points[:, 0].max())
+    # and advance monotonically at both ends (no cusp left for Algorithm 1)
+    assert np.all(np.diff(kept[:20, 0]) > 0.0) and np.all(np.diff(kept[-20:, 0]) > 0.0)
+    path = ArcLengthPath.from_points(kept, 0.2)
+    t = path.unit_tangent(np.linspace(0.0, path.duration_s, 200))
+    assert np.all(t[:, 0] > 0.9)
+
+
+def test_rest_end_reversals_keep_a_path_that_does_not_reverse():
+    points = helix_points()
+    assert rest_end_reversals(points) == slice(0, len(points))

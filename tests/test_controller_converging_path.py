@@ -16,12 +16,14 @@ from controller_harness import Surface, weave_path
 from planners.cartesian_path import ArcLengthPath
 from planners.controller.converging_path import (
     PROJECTION_WINDOW_M,
+    averaged_path_derivatives,
     converging_path_curvature,
     converging_path_point,
     converging_path_state,
     converging_path_tangent,
     distance_vector,
     project_onto_path,
+    travel_chord,
 )
 from planners.controller.gains import ControllerGains
 from planners.controller.path_evaluator import PathEvaluator
@@ -151,3 +153,80 @@ def test_invalid_inputs(path):
         distance_vector(np.array([np.nan, 0, 0]), np.zeros(3))
     with pytest.raises(ValueError, match="finite"):
         project_onto_path(PathEvaluator(path), np.array([0.8, np.inf, 0.1]))
+
+
+def test_averaged_path_is_consistent_and_tends_to_the_point_values(path):
+    """P̃' and P̃'' of the moving average (reference filter): the point values at h = 0, within
+    O(h²) of them on a smooth path, P̃'' the exact rate of P̃' (central difference of P̃',
+    h_fd = 1e-4 s, truncation ~1e-8), and the window clipped at the path's start."""
+    ev = PathEvaluator(path)
+    s_c = 3.0
+    for h in (0.0, -1.0):
+        t, a = averaged_path_derivatives(ev, s_c, h)
+        np.testing.assert_allclose(t, path.tangent(s_c), atol=1e-15)
+        np.testing.assert_allclose(a, path.tangent_derivative(s_c), atol=1e-12)
+    h = 0.1
+    t, a = averaged_path_derivatives(ev, s_c, h)
+    np.testing.assert_allclose(t, (path.position(s_c + h) - path.position(s_c - h)) / (2 * h),
+                               atol=1e-15)
+    assert np.linalg.norm(t - path.tangent(s_c)) < 0.01 * np.linalg.norm(path.tangent(s_c))
+    assert np.linalg.norm(a - path.tangent_derivative(s_c)) < 0.05 * np.linalg.norm(a)
+    d = 1e-4
+    rate = (averaged_path_derivatives(ev, s_c + d, h)[0]
+            - averaged_path_derivatives(ev, s_c - d, h)[0]) / (2 * d)
+    np.testing.assert_allclose(rate, a, atol=1e-7)
+    t0, _ = averaged_path_derivatives(ev, 0.0, h)
+    np.testing.assert_allclose(t0, (path.position(h) - path.position(0.0)) / h, atol=1e-15)
+
+
+def test_averaged_path_spreads_a_corner_over_the_window():
+    """Through a polyline corner (turn 30° at 0.26 m/s, rounded by the spline over ~1 mm) the
+    point |P̄''| / v_d² is hundreds of 1/m; the averaged one is the turn over the window's
+    arc length, as the tool can follow it."""
+    speed, turn = 0.26, np.radians(30.0)
+    a = np.linspace(0.0, 0.05, 51)[:, None] * np.array([1.0, 0.0, 0.0])
+    b = np.linspace(0.001, 0.05, 50)[:, None] * np.array([np.cos(turn), np.sin(turn), 0.0])
+    corner = ArcLengthPath.from_points(np.vstack((a, a[-1] + b)), speed)
+    ev = PathEvaluator(corner)
+    s_corner = 0.05 / speed
+    s = np.linspace(s_corner - 0.01, s_corner + 0.01, 401)
+    point = np.linalg.norm(corner.tangent_derivative(s), axis=1).max() / speed**2
+    assert point > 200.0  # [1/m]
+    h = 0.1
+    _, mean = averaged_path_derivatives(ev, s_corner, h)
+    # |mean P̄''| = |P̄'(s̄+h) - P̄'(s̄-h)| / 2h = 2 v_d sin(turn / 2) / 2h: a turn over 2 h v_d
+    assert np.linalg.norm(mean) == pytest.approx(speed * 2 * np.sin(turn / 2) / (2 * h),
+                                                 rel=0.02)
+
+
+def test_travel_chord_is_the_secant_ahead(path):
+    ev = PathEvaluator(path)
+    s_c, span = 3.0, 0.022
+    np.testing.assert_allclose(travel_chord(ev, s_c, span),
+                               (path.position(s_c + span) - path.position(s_c)) / span,
+                               atol=1e-15)
+    np.testing.assert_allclose(travel_chord(ev, s_c, 0.0), path.tangent(s_c), atol=1e-15)
+    end = path.duration_s
+    np.testing.assert_allclose(travel_chord(ev, end, span),
+                               (path.position(end) - path.position(end - span)) / span,
+                               atol=1e-15)
+    state = converging_path_state(ev, path.position(s_c), s_c, 0.2, BETA, travel_span_s=span)
+    np.testing.assert_allclose(state.travel_world,
+                               travel_chord(ev, state.scaled_arc_length, span)
+                               + BETA * state.dc_motion_world, atol=1e-15)
+    plain = converging_path_state(ev, path.position(s_c), s_c, 0.2, BETA)
+    np.testing.assert_array_equal(plain.travel_world, plain.tangent_world)
+
+
+def test_tool_axis_averaged(path):
+    ev = PathEvaluator(path)
+    s_c = 3.0
+    point = ev.tool_axis(s_c)
+    same = ev.tool_axis_averaged(s_c, 0.0)
+    np.testing.assert_array_equal(same.axis_world, point.axis_world)
+    np.testing.assert_array_equal(same.axis_rate_world, point.axis_rate_world)
+    mean = ev.tool_axis_averaged(s_c, 0.1)
+    np.testing.assert_array_equal(mean.axis_world, point.axis_world)
+    assert abs(mean.axis_rate_world @ mean.axis_world) < 1e-15
+    assert np.linalg.norm(mean.axis_rate_world - point.axis_rate_world) < 0.05 * np.linalg.norm(
+        point.axis_rate_world)

@@ -30,7 +30,12 @@ from planners.controller.orientation import (
 )
 from planners.controller.path_evaluator import PathEvaluator
 
-GAINS = ControllerGains()  # the defaults: the decay test checks their tuning
+# The kinematic model below is eq. 24: the tool moves along its heading, so the path's
+# convergence waits for the orientation loop, and the decay test needs the loop the paper's law
+# was tuned with (critically damped at k_p / 2 = 20 rad/s, 1.7x β_s). The controller's defaults
+# (k_p = 10) do not steer the travel through the heading (``travel_twist``); their closed loop is
+# checked in test_controller_path_following.py and test_cornered_path.py.
+GAINS = ControllerGains(k_p1=40.0, k_p2=40.0, k_i1=400.0, k_i2=400.0)
 BETA = GAINS.beta_s  # [1/s]
 K_P = GAINS.k_p1  # [1/s] (k_p2 equal)
 K_I = GAINS.k_i1  # [1/s²]

@@ -57,7 +57,9 @@ def world_twist(q, qd):
 def test_nominal_pose_gives_feedforward_only_command(path, hold_tool_axis):
     s = 2.0
     q = start_configuration(path, s=s)
-    paper = ControllerGains(travel_ramp_s=0.0)  # the paper's law: always v_d, no travel gate
+    # the paper's law: always v_d (no travel gate), point values of P̄' and P̄'' (no reference
+    # filter), travel along the tangent at s̄_c (no lookahead)
+    paper = ControllerGains(travel_ramp_s=0.0, reference_filter_s=0.0, travel_lookahead_s=0.0)
     controller = PathFollowingController(robot(), path, paper, hold_tool_axis=hold_tool_axis)
     controller.reset(q)
     assert controller.scaled_arc_length == pytest.approx(s, abs=1e-9)
@@ -88,8 +90,9 @@ def test_nominal_pose_gives_feedforward_only_command(path, hold_tool_axis):
 @pytest.mark.parametrize("cls", [PathFollowingController, NaiveController])
 def test_travel_waits_for_contact_then_ramps_to_v_d(path, cls):
     """Beyond the paper: no feed until the force reaches 80 % of its target, then a linear
-    ramp over travel_ramp_s to v_d; the feed stops again while off the part."""
-    gains = ControllerGains()
+    ramp over travel_ramp_s to v_d; the feed stops again while off the part. (Without the
+    travel lookahead the command is along the tangent at s̄_c exactly, which this projects on.)"""
+    gains = ControllerGains(travel_lookahead_s=0.0)
     q = start_configuration(path, s=2.0)
     controller = cls(robot(), path, gains)
     controller.reset(q)

@@ -121,7 +121,7 @@ def test_non_finite_action_raises_before_reaching_mujoco(env, bad):
         (dict(render_mode="ascii"), r"valid: \[None, 'human', 'rgb_array'\]"),
         (dict(camera_name="ceiling"), r"unknown camera 'ceiling'; valid: \['overview'"),
         (dict(registration_rotation_rad=-0.1), "registration_rotation_rad"),
-        (dict(task="circle"), r"valid tasks: \['planned', 'planned-trajectory', 'spline'\], a"),
+        (dict(task="circle"), r"valid tasks: \['planned', 'planned-waypoints', 'spline'\], a"),
         (dict(force_bias_N=(1.0, 0.5)), "force_bias_N"),
         (dict(pad_stiffness_range_N_per_m=(0.0, 10.0)), "pad_stiffness_range_N_per_m"),
         (dict(max_path_error_m=0.005), "completion_path_error_m 0.01 m must not exceed"),

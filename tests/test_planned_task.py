@@ -24,6 +24,7 @@ def test_shipped_plan_matches_the_planner(shipped):
     than 1e-5 relative on any machine, and the trajectory samples to micrometres."""
     fresh, trajectory = plan_weave_task(load_robot("ur10"), **shipped_planner_options())
     assert trajectory.stats.success
+    assert fresh.curvature_bounded and shipped.curvature_bounded
     assert fresh.speed_mps == pytest.approx(shipped.speed_mps, rel=1e-5)
     np.testing.assert_allclose(fresh.waypoints_q, shipped.waypoints_q, atol=1e-9)
     np.testing.assert_allclose(fresh.trajectory_points_world, shipped.trajectory_points_world,

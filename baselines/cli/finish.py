@@ -222,7 +222,8 @@ def _write_plan(out: Path, robot, traj, q, torque_fraction, write_npz, write_jso
         qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points,
         robot=robot.name, speed_mps=traj.speed_mps, trajectory_points_world=points,
         trajectory_axes_world=axes, waypoints_q=q, duration_s=traj.duration_s,
-        torque_fraction=torque_fraction, max_path_deviation_m=traj.max_path_deviation_m)
+        torque_fraction=torque_fraction, max_path_deviation_m=traj.max_path_deviation_m,
+        curvature_bounded=False)  # planned with eq. 7 only: the env follows the waypoint curve
     write_json(out / "plan.json", {
         "success": traj.stats.success, "solver_status": traj.stats.status,
         "iterations": traj.stats.iterations, "solves": traj.stats.solves,

@@ -13,33 +13,56 @@ class ControllerGains:
     """Every gain of ``PathFollowingController`` (and the force loop shared with the baseline).
 
     Defaults: UR10, 125 Hz joint-velocity control, servo lag 5-9 ms, pad 4000 N/m, f_d = 10 N,
-    tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.26 m/s, the
+    tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.25 m/s, the
     ``speed_mean_mps`` of ``surface-finish evaluate``). Derivations are in the docstrings of the
     modules named per group.
     """
 
     # Converging path (converging_path.py, eqs. 22-23). s̄ is in [s], so β_s is a rate: the
-    # lateral distance to the path decays like exp(β_s t). The orientation loop below is
-    # critically damped at k_p / 2 = 20 rad/s, 1.7x the path's convergence, so the direction
-    # of travel keeps up with the converging tangent (DC decays monotonically in the kinematic
-    # model). Tuned in the env at the planner's v_d: lateral RMSE 0.43 mm, against
-    # 1.6 mm at β_s = -2.5, k_p = 10; k_p x the ~7 ms servo lag stays below 0.3 rad.
-    beta_s: float = -12.0  # [1/s], < 0
+    # lateral distance to the path decays like exp(β_s t). The tool moves along the converging
+    # path's secant ahead (``travel_twist``), not along its own Y axis, so this decay no longer
+    # waits for the orientation loop. Shipped plans (optimizer's path, nominal): UR10 path RMSE
+    # 0.29 mm, force 0.275 N; UR5 0.22 mm, 0.129 N. At -12: 0.20 / 0.277 and 0.15 mm / 0.147 N,
+    # 6 % more force error than the naive baseline on the UR5's waypoint curve (8 % less at -8).
+    beta_s: float = -8.0  # [1/s], < 0
+    # Travel direction (converging_path.travel_chord, beyond the paper): the secant of P̄ over
+    # [s̄_c, s̄_c + 2 x this], centred where the command acts: half a 125 Hz period of
+    # zero-order hold (4 ms) plus the ~7 ms joint servo lag (surface_finish_env/mjcf.py).
+    # 0: the point tangent P̄'(s̄_c). Planned blade task: lateral RMSE 0.22 mm against 0.43.
+    travel_lookahead_s: float = 0.011  # [s]
+    # Reference filter (converging_path.averaged_path_derivatives, beyond the paper): eq. 23's
+    # tangent, Q'' for ε_j (eqs. 27-28) and the tool axis rate of the roll feedforward are
+    # those of P̄ (and n_d) averaged over s̄_c ± this, = 1 / k_p: half the time constant 2 / k_p
+    # of the orientation loop, which cannot follow shorter geometry. Point values (0) alias on
+    # a path with corners of a few mm: on the optimizer's path planned without the curvature bound
+    # the controller without it has 44 % speed error and 3.4 N force RMSE, against 4 % and
+    # 0.8 N. 0: the paper's point values.
+    reference_filter_s: float = 0.1  # [s] of s̄ (26 mm at the blade's 0.26 m/s)
+    # Heading governor (heading.py, beyond the paper): the reference for tool Y turns toward t
+    # about the tool axis at most this fast. Below the UR10's wrist limit (3.2 rad/s) and above
+    # the blade paths' own turn rate (<= 1.6 rad/s), so it acts only where the path turns
+    # faster than the tool can: a raster's U-turn, a corner, the dome's weave at 0.26 m/s.
+    heading_rate_max_rad_s: float = 2.0  # [rad/s]
     # Orientation PID (orientation.py, eq. 29), j = 1 (θ) and 2 (ψ). With the feedforward the
-    # error obeys ë + k_p ė + k_i e = 0 (k_d = 0): k_i = k_p² / 4 makes it critically damped
-    # (a smaller k_i leaves a slow pole near k_i / k_p that makes DC overshoot). The error rate
-    # is a backward difference at 125 Hz, so k_d stays 0 by default.
-    k_p1: float = 40.0  # [1/s]
-    k_p2: float = 40.0  # [1/s]
+    # error obeys ë + k_p ė + k_i e = 0 (k_d = 0): k_i = k_p² / 4 makes it critically damped.
+    # The error rate is a backward difference at 125 Hz, so k_d stays 0 by default. The loop
+    # only has to hold the tool's attitude (the travel does not depend on it): at 5 rad/s
+    # (k_p / 2) it follows the blade path's turns (<= 1.6 rad/s) with the feedforward, while a
+    # stiffer loop (k_p = 40, the earlier default) turns every corner and every tilt error into
+    # fast tilting of the 0.17 m tool about the pad, which the lagging arm passes on to the
+    # contact force (zigzag with 25° corners, tests/test_cornered_path.py: force RMSE 1.33 N at
+    # k_p = 40, 0.89 N at 20, 0.58 N at 10; the naive baseline 0.71 N).
+    k_p1: float = 10.0  # [1/s]
+    k_p2: float = 10.0  # [1/s]
     k_d1: float = 0.0  # [-] on the backward-differenced error rate
     k_d2: float = 0.0  # [-]
-    k_i1: float = 400.0  # [1/s²]
-    k_i2: float = 400.0  # [1/s²]
+    k_i1: float = 25.0  # [1/s²]
+    k_i2: float = 25.0  # [1/s²]
     orientation_integral_limit: float = 0.05  # |∫e_j dt| bound [rad s]
     # Tool-axis hold (tool_axis.py, beyond the paper): roll about the tool Y axis, PI +
     # feedforward, critically damped like the orientation loop.
-    k_p_axis: float = 40.0  # [1/s]
-    k_i_axis: float = 400.0  # [1/s²]
+    k_p_axis: float = 10.0  # [1/s]
+    k_i_axis: float = 25.0  # [1/s²]
     axis_integral_limit: float = 0.05  # [rad s]
     # Impedance force control (force.py, eq. 33, whose docstring derives the loop: with the
     # pad's k_c = 4000 N/m, P time constant 1 / (k_c k_fp) = 62.5 ms, k_c k_fp dt = 0.128 at
@@ -80,6 +103,7 @@ class ControllerGains:
                     raise ValueError(f"ControllerGains.beta_s must be < 0 [1/s], got {value}")
             elif value < 0.0:
                 raise ValueError(f"ControllerGains.{f.name} must be >= 0, got {value}")
-        for name in ("projection_window_m", "sigma_threshold", "approach_speed_max_mps"):
+        for name in ("projection_window_m", "sigma_threshold", "approach_speed_max_mps",
+                     "heading_rate_max_rad_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"ControllerGains.{name} must be > 0, got {getattr(self, name)}")

@@ -96,6 +96,23 @@ class PathEvaluator:
         dn = tuple((da[k] - radial * n[k]) / norm for k in range(3))
         return ToolAxisSample(np.array(n), np.array(dn))
 
+    def tool_axis_averaged(self, scaled_arc_length: float, half_width_s: float) -> ToolAxisSample:
+        """n_d(s̄) with its rate averaged over s̄ ± ``half_width_s`` [s] (clipped to the path):
+        (n_d(s̄ + h) - n_d(s̄ - h)) / 2h made normal to n_d(s̄) [1/s]. The roll feedforward's
+        counterpart of ``averaged_path_derivatives`` (converging_path.py): where the path turns
+        a corner, dn_d/ds̄ (the surface's curvature along the direction of travel) jumps with the
+        direction. ``half_width_s`` <= 0: ``tool_axis``."""
+        point = self.tool_axis(scaled_arc_length)
+        if half_width_s <= 0.0:
+            return point
+        lo = max(0.0, scaled_arc_length - half_width_s)
+        hi = min(self.duration_s, scaled_arc_length + half_width_s)
+        a, b = self.tool_axis_floats(lo), self.tool_axis_floats(hi)
+        n = point.axis_world
+        inv = 1.0 / (hi - lo)
+        rate = np.array(((b[0] - a[0]) * inv, (b[1] - a[1]) * inv, (b[2] - a[2]) * inv))
+        return ToolAxisSample(n, rate - float(rate @ n) * n)
+
     def tool_axis_floats(self, scaled_arc_length: float) -> tuple[float, float, float]:
         """Unit desired tool axis n_d(s̄) as three floats, without its rate (the env's path
         frame, once per step); needs a path with tool axes."""

@@ -5,14 +5,23 @@ Per step (``PathFollowingController.command``):
 1. TCP pose and tool Jacobian J_t (one Pinocchio pass).
 2. Projection onto P̄ near the last s̄_c (eq. 20), DC (eq. 21), converging tangent t and Q''
    (eqs. 22-23). DC's component along the tool Z axis is left to the force / approach channel
-   (eq. 34's selection): the converging path acts in the tool's motion plane.
+   (eq. 34's selection): the converging path acts in the tool's motion plane. Beyond the paper,
+   t and Q'' are those of the path averaged over s̄_c ± ``reference_filter_s`` (what the
+   orientation loop can follow; point values alias on a cornered path), and the tool moves
+   along the secant of P̄ ahead of s̄_c plus the same β_s DC (``travel_world``).
 3. Direction of travel = tool Y: angles θ, ψ vs θ_d, ψ_d of t (eqs. 25-26), feedforward ε_j
    (eqs. 27-28), PID law u_j (eq. 29), base angular velocity ω_b (eq. 30).
-4. Optional (``hold_tool_axis``): the rate about tool Y from ``ToolAxisHold`` (tool_axis.py).
+4. Optional (``hold_tool_axis``): the rate about tool Y from ``ToolAxisHold`` (tool_axis.py),
+   its feedforward from the averaged path and tool axis.
 5. Along tool Z: in contact the impedance law (eq. 33); out of contact the approach law
    (approach.py).
-6. q̇_d = J_t⁻¹ [v = (0, v_d, v_f); ω_ee] (eqs. 31-32, 34), damped near singularities, scaled
-   into the joint velocity limits.
+6. q̇_d = J_t⁻¹ [v; ω_ee] (eqs. 31-32, 34), damped near singularities, scaled into the joint
+   velocity limits, the rate about the tool axis (the heading, which moves neither pad nor
+   contact) first (``heading_last_joint_velocity_command``). v = v_d û + (0, 0, v_f), û the
+   travel direction in the tool frame (``travel_twist``): eq. 34's (0, v_d, v_f) while tool Y
+   is on it; when the heading lags (a corner sharper than the tool turns at v_d) the tool keeps
+   to the path instead of leaving it along its Y axis, and the path's component along the tool
+   axis is fed forward.
 
 At the path end (s̄_c = duration) the command latches to "done": no travel, no rotation, lift
 off along -Z at ``lift_off_speed_mps`` until ``lift_off_height_m`` above the planned surface.
@@ -30,7 +39,11 @@ from planners.controller.base import PathControllerBase
 from planners.controller.command import ControlCommand
 from planners.controller.converging_path import converging_path_state
 from planners.controller.gains import ControllerGains
-from planners.controller.joint_velocity import joint_velocity_command, tool_twist
+from planners.controller.heading import HeadingGovernor
+from planners.controller.joint_velocity import (
+    heading_last_joint_velocity_command,
+    travel_twist,
+)
 from planners.controller.orientation import (
     OrientationPID,
     base_angular_velocity,
@@ -76,12 +89,14 @@ class PathFollowingController(PathControllerBase):
             (gains.k_p1, gains.k_p2), (gains.k_d1, gains.k_d2), (gains.k_i1, gains.k_i2),
             gains.orientation_integral_limit)
         self._axis_hold = ToolAxisHold(gains.k_p_axis, gains.k_i_axis, gains.axis_integral_limit)
+        self._heading = HeadingGovernor(gains.heading_rate_max_rad_s)
 
     def reset(self, q: np.ndarray) -> None:
         """Start at ``q`` [rad]: s̄_c from the TCP projected on the whole path; zero integrators."""
         super().reset(q)
         self._pid.reset()
         self._axis_hold.reset()
+        self._heading.reset()
 
     def command(
         self, q: np.ndarray, normal_force_N: float, in_contact: bool, dt: float
@@ -100,7 +115,9 @@ class PathFollowingController(PathControllerBase):
         R = state.R_world_tool
         z_tool = R[:, 2]
         cp = converging_path_state(self._evaluator, state.p_world, self._scaled_arc_length,
-                                   self._window_s, g.beta_s, normal_world=z_tool)
+                                   self._window_s, g.beta_s, normal_world=z_tool,
+                                   filter_half_width_s=g.reference_filter_s,
+                                   travel_span_s=2.0 * g.travel_lookahead_s)
         self._scaled_arc_length = cp.scaled_arc_length
         normal_distance = -float(cp.dc_world @ z_tool)
         if cp.scaled_arc_length >= self._evaluator.duration_s:
@@ -110,23 +127,36 @@ class PathFollowingController(PathControllerBase):
 
         speed = self._speed * self._travel.update(normal_force_N, in_contact, dt)
 
-        # Direction of travel (eqs. 25-30).
+        e_axis = 0.0
+        axis = None
+        if self._evaluator.has_tool_axis:
+            axis = self._evaluator.tool_axis_averaged(cp.scaled_arc_length,
+                                                      g.reference_filter_s)
+            e_axis = tool_axis_roll_error(R, axis.axis_world)
+
+        # Direction of travel (eqs. 25-30), toward t turned no faster than the wrist can
+        # (heading.py): the governed reference where t turns faster.
+        t = cp.tangent_world
+        rate = speed / sqrt(float(t @ t))  # ds̄/dt along Q, as for ε_j
+        governed = self._heading.update(t, z_tool if axis is None else axis.axis_world, dt)
+        if governed is None:
+            direction, direction_rate, direction_speed = t, cp.curvature_world, speed
+            roll_tangent = cp.path_tangent_world
+            roll_tangent_rate = cp.path_tangent_derivative_world
+        else:  # a unit direction with its time rate: ε_j at ds̄/dt = 1
+            direction, direction_rate, direction_speed = (
+                governed.direction_world, governed.direction_rate_world, 1.0)
+            roll_tangent = governed.direction_world
+            roll_tangent_rate = governed.direction_rate_world / rate
         y_tool = R[:, 1]
         angles = velocity_direction_angles(y_tool)
-        desired = velocity_direction_angles(cp.tangent_world)
-        feedforward = orientation_feedforward(cp.tangent_world, cp.curvature_world, speed)
+        desired = velocity_direction_angles(direction)
+        feedforward = orientation_feedforward(direction, direction_rate, direction_speed)
         law = self._pid.update(angles, desired, feedforward, dt)
         omega_world = base_angular_velocity(law.u_1, law.u_2, angles.theta)
-        e_axis = 0.0
-        if self._evaluator.has_tool_axis:
-            axis = self._evaluator.tool_axis(cp.scaled_arc_length)
-            e_axis = tool_axis_roll_error(R, axis.axis_world)
         if self.hold_tool_axis:
-            t = cp.tangent_world
-            rate = speed / sqrt(float(t @ t))  # ds̄/dt along Q, as for ε_j
             reference = ToolAxisReference(e_axis, desired_roll_rate(
-                cp.path_tangent_world, cp.path_tangent_derivative_world, axis.axis_world,
-                axis.axis_rate_world, rate))
+                roll_tangent, roll_tangent_rate, axis.axis_world, axis.axis_rate_world, rate))
             omega_world = replace_roll_rate(
                 omega_world, y_tool, self._axis_hold.update(reference, dt))
 
@@ -137,8 +167,9 @@ class PathFollowingController(PathControllerBase):
             v_f = approach_speed(normal_distance, g.landing_speed_mps, g.approach_gain,
                                  g.approach_margin_m, g.approach_speed_max_mps)
 
-        twist = tool_twist(tool_angular_velocity(R, omega_world), speed, v_f)  # eqs. 31-32
-        solution = joint_velocity_command(
+        twist = travel_twist(tool_angular_velocity(R, omega_world), R.T @ cp.travel_world, speed,
+                             v_f)  # eqs. 31-32, 34
+        solution = heading_last_joint_velocity_command(
             state.jacobian_tool, twist, self._limits, g.sigma_threshold, g.damping_max)
         return ControlCommand(
             joint_velocity=solution.joint_velocity,
