@@ -173,3 +173,25 @@ def test_constant_speed_on_the_passes_only():
     for p in np.flatnonzero(~stages):
         turn_points[wi[p] + 1:wi[p + 1]] = True
     assert speed[turn_points].min() < 0.9 * traj.speed_mps  # the turn is taken slower
+
+
+@pytest.mark.parametrize(("part", "margin"), [("blade", 0.1), ("saddle", 0.12), ("dome", 0.15),
+                                              ("cylinder", 0.1)])
+def test_the_waypoint_curve_keeps_to_the_pass_lines_at_sparse_spacing(part, margin):
+    """The cubic spline through a pass's sparse waypoints and the turns' dense ones rings near
+    the turns; graded pass ends keep it within half the planner's 1 mm path tube of the pass
+    (without them: 2.4 mm on the saddle at 0.1 m spacing, a ripple of the removal map)."""
+    from planners.cartesian_path import ArcLengthPath
+
+    workpiece = default_workpiece("ur10", part)
+    sparse = raster_path(workpiece, RasterPattern(margin_m=margin, waypoint_spacing_m=0.1))
+    dense = raster_path(workpiece, RasterPattern(margin_m=margin, waypoint_spacing_m=0.002))
+    points = sparse.path.points_world
+    curve = ArcLengthPath.from_points(points, 0.2, 20 * (len(points) - 1))
+    for k in range(sparse.n_passes):
+        ends = points[sparse.pass_index == k][[0, -1]]
+        s0, s1 = sorted(curve.project(p).scaled_arc_length for p in ends)
+        samples = curve.position(np.linspace(s0, s1, 400))
+        line = dense.path.points_world[dense.pass_index == k]
+        d, _ = _distance_to_polyline(samples, line)
+        assert d.max() <= 0.5e-3, f"pass {k}: {d.max() * 1e3:.2f} mm off its line"

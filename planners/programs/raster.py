@@ -17,7 +17,11 @@ Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, 
   on the segment between the two pass ends, in the plan) or ``"u"`` (straight legs of half the
   ends' distance along the travel, then the half circle). Turn points must lie on the part.
 - **Waypoints**: equal arc length on each pass (at most ``waypoint_spacing_m`` apart, on the
-  surface), ``turn_waypoints`` interior points on each turn.
+  surface), plus graded ones near each pass end (3, 9, 27, ... times the turn's point spacing
+  from the end, below half the pass spacing), ``turn_waypoints`` interior points on each turn.
+  Without the graded ones the cubic spline of the waypoint curve rings where the dense turn
+  meets the sparse pass and takes the pass off its line (2.4 mm on the saddle at 0.1 m spacing:
+  the removal map's CoV 0.22 against 0.06 with them).
 - **Tool frames**: z into the surface (−normal); with ``hold_roll`` (default) the tool y axis
   is the pass direction d projected onto the tangent plane everywhere, passes back and turns
   included: the pad is axisymmetric, so the wrist does not turn over at each turn. Without it
@@ -55,6 +59,7 @@ against 0.13 at 0.8 a."""
 TURN_SHAPES = ("semicircle", "u")
 
 _DENSE_STEP_M = 5e-4  # plan sampling of the pass curves and the cross-section arc
+_GRADING = 3.0  # ratio of successive waypoint distances from a pass end
 
 
 class RasterError(ValueError):
@@ -220,7 +225,8 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
         i0, i1 = good[0], good[-1]
         ua = u[i0] if i0 == 0 else _root(u[i0 - 1], u[i0], dist[i0 - 1], dist[i0])
         ub = u[i1] if i1 == u.size - 1 else _root(u[i1], u[i1 + 1], dist[i1], dist[i1 + 1])
-        passes.append(_pass_points(workpiece, plan, u, ck, ua, ub, pattern.waypoint_spacing_m))
+        passes.append(_pass_points(workpiece, plan, u, ck, ua, ub, pattern.waypoint_spacing_m,
+                                   _turn_point_spacing(step, pattern)))
     if not passes:
         raise EmptyRegionError(f"no pass fits in the region of {workpiece.name} left by a margin "
                                f"of {pattern.margin_m * 1e3:.1f} mm")
@@ -321,16 +327,33 @@ def _root(ua: float, ub: float, fa: float, fb: float) -> float:
 
 
 def _pass_points(workpiece: Workpiece, plan, u: np.ndarray, ck: np.ndarray, ua: float,
-                 ub: float, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Plan coordinates (u, c) of equal arc-length waypoints on one pass, from ua to ub."""
+                 ub: float, spacing_m: float,
+                 end_spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Plan coordinates (u, c) of the waypoints of one pass, from ua to ub: equal arc length
+    at most ``spacing_m`` apart, and graded toward both ends from ``end_spacing_m`` [m]."""
     finite = np.isfinite(ck)
     dense_u = np.linspace(ua, ub, max(3, int(math.ceil((ub - ua) / _DENSE_STEP_M)) + 1))
     dense_c = np.interp(dense_u, u[finite], ck[finite])
     p, _ = workpiece.surface_point(*plan(dense_u, dense_c))
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     count = max(2, int(math.ceil(s[-1] / spacing_m - 1e-9)) + 1)
-    uu = np.interp(np.linspace(0.0, s[-1], count), s, dense_u)
+    arc = np.linspace(0.0, s[-1], count)
+    # graded ends: 3, 9, 27, ... x the turn's point spacing from each end while below half the
+    # pass spacing, so the waypoint curve's cubic spline does not ring where the dense turn
+    # meets the sparse pass (without: a pass 1 mm off its line at 50 mm spacing, 2.4 mm at 100 mm,
+    # on the saddle; with: 0.25 mm at 100 mm)
+    ends = end_spacing_m * _GRADING ** np.arange(1, 32)
+    ends = ends[ends < 0.5 * s[-1] / (count - 1)]
+    arc = np.unique(np.concatenate([arc, ends, s[-1] - ends]))
+    uu = np.interp(arc, s, dense_u)
     return uu, np.interp(uu, u[finite], ck[finite])
+
+
+def _turn_point_spacing(step_m: float, pattern: RasterPattern) -> float:
+    """Arc length between the points of a turn joining passes ``step_m`` apart [m]."""
+    half_circle = 0.5 * math.pi * step_m
+    total = half_circle if pattern.turn == "semicircle" else half_circle + step_m
+    return total / (pattern.turn_waypoints + 1)
 
 
 def _turn(u_end: np.ndarray, c_end: np.ndarray, u_next: float, c_next: float,
