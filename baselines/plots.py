@@ -10,6 +10,8 @@ from baselines.evaluation import EvaluationResult
 from baselines.files import write_with
 from baselines.metrics import removal_profile
 from planners.cartesian_path import ArcLengthPath
+from planners.parts import Workpiece
+from surface_finish_env.removal import RemovalMap, removal_metrics
 
 
 def save_plots(result: EvaluationResult, path: ArcLengthPath, out_dir: str | Path,
@@ -72,5 +74,47 @@ def _save(fig, file: Path) -> Path:
     write_with(file, lambda tmp: fig.savefig(tmp, dpi=120))
     import matplotlib.pyplot as plt
 
+    plt.close(fig)
+    return file
+
+
+def removal_figure(removal: RemovalMap, workpiece: Workpiece, file: str,
+                   path_part_m: np.ndarray | None = None, title: str = "") -> str:
+    """The depth map over the part (µm, or nm below 1 µm) with the region's edge and the pad's
+    path, and the histogram of depth / mean over the region; written as PNG to ``file``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = removal_metrics(removal)
+    mean = metrics["removal_depth_mean_m"]
+    scale, unit = (1e9, "nm") if not (np.isfinite(mean) and mean >= 1e-6) else (1e6, "µm")
+    depth_um = np.ma.masked_where(~workpiece.surface.inside(
+        *np.meshgrid(removal.x_m, removal.y_m)), removal.depth_m * scale)
+    x_mm, y_mm = removal.x_m * 1e3, removal.y_m * 1e3
+    span = (x_mm[-1] - x_mm[0], y_mm[-1] - y_mm[0])
+    fig, (ax, hist) = plt.subplots(1, 2, figsize=(10, 6.2),
+                                   gridspec_kw={"width_ratios": [max(span[0] / span[1], 0.35) * 3,
+                                                                 1.6]})
+    vmax = 2.0 * mean * scale if np.isfinite(mean) and mean > 0 else None
+    mesh = ax.pcolormesh(x_mm, y_mm, depth_um, shading="nearest", cmap="viridis", vmin=0.0,
+                         vmax=vmax, rasterized=True)
+    fig.colorbar(mesh, ax=ax, label=f"removed depth [{unit}]", shrink=0.85)
+    ax.contour(x_mm, y_mm, removal.region_mask.astype(float), levels=[0.5], colors="w",
+               linewidths=1.0, linestyles="--")
+    if path_part_m is not None:
+        ax.plot(path_part_m[:, 0] * 1e3, path_part_m[:, 1] * 1e3, color="r", lw=0.3, alpha=0.7)
+    ax.set(xlabel="x (part) [mm]", ylabel="y (part) [mm]", aspect="equal",
+           title=title or f"{workpiece.name}: removal map")
+    region = removal.depth_m[removal.region_mask]
+    if region.size and mean > 0:
+        hist.hist(region / mean, bins=60, range=(0.0, 2.0), color="C0")
+    hist.axvline(0.5, color="k", ls=":", lw=1)
+    hist.set(xlabel="depth / mean (finished region)", ylabel="cells",
+             title=f"CoV {metrics['removal_depth_cov']:.3f}, covered "
+                   f"{metrics['coverage_fraction']:.3f}")
+    fig.tight_layout()
+    write_with(file, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     return file

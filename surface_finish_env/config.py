@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from planners.parts import DEFAULT_PART, Workpiece
+from planners.programs import RasterPattern
 from planners.robot import ROBOT_URDFS, ToolSpec
 from surface_finish_env.mjcf import ContactParameters
 
@@ -214,18 +215,30 @@ class RewardConfig:
     smoothness_weight: float = setting(0.1, "weight of |action - previous action|² [-]")
     path_error_scale_m: float = setting(0.002, "path error of a unit penalty [m]")
     alignment_scale_rad: float = setting(0.05, "tool-axis angle of a unit penalty [rad]")
+    removal_uniformity_weight: float = setting(
+        0.0, "weight of the step's rise of the removal map's depth CoV over the region (an "
+             "episode's terms sum to -weight x the final CoV); > 0 turns track_removal on [-]")
+    track_removal: bool = setting(
+        False, "accumulate the Preston removal map over the part (env.removal_map; "
+               "info['removed_volume_m3'] of the step, info['removal_depth_cov'])")
+    removal_margin_m: float = setting(
+        RasterPattern().margin_m, "the removal map's region: the part's footprint inset by "
+                                  "this plus the contact-spot radius (as raster programs) [m]")
 
     def __post_init__(self) -> None:
         _nonnegative(self, "force_weight", "path_weight", "speed_weight", "alignment_weight",
-                     "smoothness_weight")
+                     "smoothness_weight", "removal_uniformity_weight", "removal_margin_m")
         _positive(self, "path_error_scale_m", "alignment_scale_rad")
+        if not isinstance(self.track_removal, bool):
+            raise ValueError(f"track_removal must be a bool, got {self.track_removal!r}")
 
     @property
     def weights(self) -> dict[str, float]:
         """Weight of each reward term, by term name."""
         return {"force": self.force_weight, "path": self.path_weight,
                 "speed": self.speed_weight, "alignment": self.alignment_weight,
-                "smoothness": self.smoothness_weight}
+                "smoothness": self.smoothness_weight,
+                "removal_uniformity": self.removal_uniformity_weight}
 
 
 @dataclass(frozen=True)

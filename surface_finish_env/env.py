@@ -37,6 +37,12 @@ from surface_finish_env.force_sensing import (
     compensated_normal_force,
 )
 from surface_finish_env.planned_task import PlannedTaskData, plan_weave_task, planned_task
+from surface_finish_env.removal import (
+    RemovalMap,
+    RemovalModel,
+    accumulate_removal,
+    region_depth_cov,
+)
 from surface_finish_env.task import FinishingTask, spline_task
 from surface_finish_env.tool_friction import tool_friction
 
@@ -64,7 +70,7 @@ del _start, _name, _size
 ACTION_SIZE = 6
 """Joint velocity commands, one per arm joint."""
 
-REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness")
+REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness", "removal_uniformity")
 TERMINATION_REASONS = (
     "path_completed", "path_end_uncovered", "left_path", "excessive_force", "lost_contact",
     "joint_limit", "unstable_simulation", "time_limit",
@@ -115,7 +121,12 @@ class SurfaceFinishEnv(gym.Env):
     through the sensor's 70 Hz filter but without its noise and bias, - target) / target;
     path: position error / ``path_error_scale_m``; speed: (path speed - v_d) / v_d;
     alignment: tool-axis angle to the true surface normal / ``alignment_scale_rad``;
-    smoothness: |action - previous action|.
+    smoothness: |action - previous action|; and removal_uniformity (weight 0 by default, not
+    clipped): -weight x the step's rise of the removal map's depth CoV over its region, so an
+    episode's terms sum to -weight x its final CoV. With ``track_removal`` (or that weight > 0)
+    the env accumulates Preston's law over each step's sweep of the pad on the part
+    (``surface_finish_env.removal``): ``removal_map``, and ``info["removed_volume_m3"]`` (the
+    step's) and ``info["removal_depth_cov"]``.
 
     ## Starting state
     At rest at ``task.q_start`` (the TCP on the path start, pad just touching the nominal
@@ -205,6 +216,12 @@ class SurfaceFinishEnv(gym.Env):
         self.weights = config.reward.weights
         self.path_error_scale_m = config.reward.path_error_scale_m
         self.alignment_scale_rad = config.reward.alignment_scale_rad
+        self._track_removal = (config.reward.track_removal
+                               or config.reward.removal_uniformity_weight > 0.0)
+        self.removal_model = RemovalModel(
+            contact_spot_radius_m=config.contact.contact_spot_radius_m,
+            spindle_speed_rad_s=config.contact.spindle_speed_rad_s)
+        self.removal_map: RemovalMap | None = None  # this episode's, with track_removal
         self.render_mode = render_mode
         self.camera_name = camera_name
         self.width, self.height = int(width), int(height)
@@ -274,8 +291,15 @@ class SurfaceFinishEnv(gym.Env):
         self._time_in_flight = 0.0 if self._in_contact else float("inf")
         self._tip_previous = self.data.site_xpos[self._site_tip].copy()
         self._finished_fraction = 0.0
+        self._removal_cov = 0.0
+        self.removal_map = (RemovalMap.over(self.workpiece, self.removal_model,
+                                            self.config.reward.removal_margin_m)
+                            if self._track_removal else None)
         obs = self._get_obs()
-        return obs, self._info_base(self._in_contact, self._normal_force)
+        info = self._info_base(self._in_contact, self._normal_force)
+        if self.removal_map is not None:
+            info.update(removed_volume_m3=0.0, removal_depth_cov=0.0)
+        return obs, info
 
     def step(self, action: np.ndarray):
         if self._s_bar is None:
@@ -308,7 +332,7 @@ class SurfaceFinishEnv(gym.Env):
                 self._time_in_flight += h
                 self._tip_previous = tip.copy()  # in flight: for the touch-down velocity
         mujoco.mj_kinematics(m, d)
-        s_bar_before = self._s_bar
+        s_bar_before, tip_before = self._s_bar, self._tip_world
         self._update_path_state()
         if self.soft_regions:
             self._update_soft_regions()
@@ -319,7 +343,9 @@ class SurfaceFinishEnv(gym.Env):
                 and self._s_bar > s_bar_before:
             self._finished_fraction += (self._s_bar - s_bar_before) \
                 * self._finished_length_per_s_bar
-        reward, reward_info = self._get_reward(action, self._clean_filter.output)
+        removal_info = self._accumulate_removal(tip_before, normal_force, in_contact)
+        reward, reward_info = self._get_reward(action, self._clean_filter.output,
+                                               removal_info.get("cov_rise", 0.0))
         reason = self._termination_reason(normal_force)
         terminated = reason is not None
         truncated = not terminated and d.time >= self.time_limit_s - 1e-9
@@ -329,6 +355,9 @@ class SurfaceFinishEnv(gym.Env):
         obs = self._get_obs()
         info = self._info_base(in_contact, normal_force)
         info.update(reward_info)
+        if self.removal_map is not None:
+            info.update(removed_volume_m3=removal_info["volume_m3"],
+                        removal_depth_cov=self._removal_cov)
         info["termination_reason"] = reason
         info["is_success"] = reason == "path_completed"
         if onset_velocity is not None:
@@ -562,7 +591,22 @@ class SurfaceFinishEnv(gym.Env):
             self._prev_action,
         ]).astype(np.float32)
 
-    def _get_reward(self, action: np.ndarray, normal_force: float) -> tuple[float, dict]:
+    def _accumulate_removal(self, tip_before: np.ndarray, normal_force: float,
+                            in_contact: bool) -> dict[str, float]:
+        """Preston's law over this control step's sweep of the pad (``removal.py``): the
+        volume it removed [m³] and the rise of the region's depth CoV."""
+        if self.removal_map is None:
+            return {}
+        before = self.removal_map.removed_volume_m3
+        accumulate_removal(self.removal_map, self.workpiece,
+                           np.stack([tip_before, self._tip_world]), np.array([normal_force]),
+                           np.array([in_contact]), self.dt)
+        cov = region_depth_cov(self.removal_map)
+        rise, self._removal_cov = cov - self._removal_cov, cov
+        return {"volume_m3": self.removal_map.removed_volume_m3 - before, "cov_rise": rise}
+
+    def _get_reward(self, action: np.ndarray, normal_force: float,
+                    removal_cov_rise: float = 0.0) -> tuple[float, dict]:
         v_d = self.task.path.speed_mps
         errors = {
             "force": (normal_force - self.force_target_N) / self.force_target_N,
@@ -573,6 +617,8 @@ class SurfaceFinishEnv(gym.Env):
                                                  action - self._prev_action))),
         }
         info = {f"reward_{k}": -self.weights[k] * min(e * e, 10.0) for k, e in errors.items()}
+        # telescoping: an episode's terms sum to -weight x the final CoV (not clipped)
+        info["reward_removal_uniformity"] = -self.weights["removal_uniformity"] * removal_cov_rise
         return sum(info.values()), info
 
     def _termination_reason(self, normal_force: float) -> str | None:

@@ -5,15 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from baselines.removal import (
+from planners.parts import HeightSurface, Workpiece
+from planners.parts.surface import rectangle_edge_distance
+from surface_finish_env.removal import (
     RemovalMap,
     RemovalModel,
     accumulate_removal,
     cross_pass_cov,
     removal_metrics,
 )
-from planners.parts import HeightSurface, Workpiece
-from planners.parts.surface import rectangle_edge_distance
 
 
 class TiltedPlate(HeightSurface):

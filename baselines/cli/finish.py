@@ -2,7 +2,7 @@
 
 waypoints (a raster over the part's region, or the weave) → time-optimal plan (v_d on the
 passes, the turns free below it) → the reference controller in the env, the plan as its task →
-the removal map (Preston's law, ``baselines.removal``) and its figure.
+the removal map (Preston's law, ``surface_finish_env.removal``) and its figure.
 
 ``--out DIR`` receives ``waypoints.npy`` (N, 6) [rad]; ``plan.npz`` (the keys ``surface-finish
 plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(..., task="DIR/plan.npz")`` runs it)
@@ -138,11 +138,11 @@ def run(args: argparse.Namespace) -> int:
     write_npz(out / "rollout.npz", **{k: v for k, v in rollout.items() if k != "path_error_m"})
 
     print("[4/4] removal map ...", file=sys.stderr)
-    from baselines.removal import (
+    from baselines.plots import removal_figure
+    from surface_finish_env.removal import (
         RemovalMap,
         RemovalModel,
         accumulate_removal,
-        removal_figure,
         removal_metrics,
     )
 

@@ -51,8 +51,8 @@ from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M, RobotModel
 
 DEFAULT_OVERLAP = 0.7
 """Share of the contact diameter two neighbouring passes overlap: step-over = (1 − 0.7)·2a =
-0.6 a. The cross-pass CoV of a Hertzian spot (``baselines.removal.cross_pass_cov``) is 0.017
-there, 0.036 at 0.8 a and 0.21 at a, without feed; with the feed (v/(ωa) = 0.13 on the blade,
+0.6 a. The cross-pass CoV of a Hertzian spot (``surface_finish_env.removal.cross_pass_cov``) is
+0.017 there, 0.036 at 0.8 a and 0.21 at a, without feed; with the feed (v/(ωa) = 0.13 on the blade,
 the snake's passes alternating direction shift the removal to alternate sides) 0.06 at 0.6 a
 against 0.13 at 0.8 a."""
 

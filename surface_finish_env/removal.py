@@ -145,10 +145,12 @@ def accumulate_removal(removal: RemovalMap, workpiece: Workpiece, pad_tip_world_
     x, y = removal.x_m, removal.y_m
     reach = int(math.ceil(a / res)) + 1
     kp, w = model.preston_coefficient_m2_per_N, model.spindle_speed_rad_s
-    from tqdm.auto import tqdm
+    steps = np.flatnonzero(contact & (force > 0.0))
+    if progress:
+        from tqdm.auto import tqdm
 
-    for i in tqdm(np.flatnonzero(contact & (force > 0.0)), desc="removal", disable=not progress,
-                  leave=False):
+        steps = tqdm(steps, desc="removal", leave=False)
+    for i in steps:
         p0, p1 = local[i, :2], local[i + 1, :2]
         sweep = float(np.linalg.norm(p1 - p0))
         n_sub = max(1, int(math.ceil(sweep / model.max_substep_m)))
@@ -186,6 +188,22 @@ def accumulate_removal(removal: RemovalMap, workpiece: Workpiece, pad_tip_world_
     return removal
 
 
+def region_depth_cov(removal: RemovalMap) -> float:
+    """Area-weighted CoV of the removed depth over the finished region (0 before any removal;
+    the env's uniformity reward term)."""
+    depth = removal.depth_m[removal.region_mask]
+    area = removal.cell_area_m2[removal.region_mask]
+    mean, cov = _weighted_mean_cov(depth, area)
+    return cov if mean > 0.0 else 0.0
+
+
+def _weighted_mean_cov(depth: np.ndarray, area: np.ndarray) -> tuple[float, float]:
+    """Area-weighted mean [m] and CoV (inf at mean 0) of ``depth`` over cells of ``area``."""
+    mean = float(np.sum(depth * area) / area.sum())
+    std = float(np.sqrt(np.sum(area * (depth - mean) ** 2) / area.sum()))
+    return mean, (std / mean if mean > 0 else float("inf"))
+
+
 def removal_metrics(removal: RemovalMap) -> dict[str, float]:
     """Mean depth [m], CoV, covered fraction, over-/under-removed area [m²] over the finished
     region, and the same over the margin-only region (module docstring)."""
@@ -195,11 +213,10 @@ def removal_metrics(removal: RemovalMap) -> dict[str, float]:
         if depth.size == 0 or area.sum() <= 0.0:
             stats = dict.fromkeys(("mean", "cov", "covered", "over", "under"), float("nan"))
         else:
-            mean = float(np.sum(depth * area) / area.sum())
-            std = float(np.sqrt(np.sum(area * (depth - mean) ** 2) / area.sum()))
+            mean, cov = _weighted_mean_cov(depth, area)
             stats = {
                 "mean": mean,
-                "cov": std / mean if mean > 0 else float("inf"),
+                "cov": cov,
                 "covered": float(area[depth >= 0.5 * mean].sum() / area.sum()),
                 "over": float(area[depth > 1.5 * mean].sum()),
                 "under": float(area[depth < 0.5 * mean].sum()),
@@ -236,47 +253,3 @@ def cross_pass_cov(step_over_m: float, model: RemovalModel, samples: int = 1000)
     k = int(math.ceil(a / step_over_m)) + 1
     depth = sum(pass_profile(y + j * step_over_m, model) for j in range(-k, k + 1))
     return float(depth.std() / depth.mean())
-
-
-def removal_figure(removal: RemovalMap, workpiece: Workpiece, file: str,
-                   path_part_m: np.ndarray | None = None, title: str = "") -> str:
-    """The depth map over the part (µm, or nm below 1 µm) with the region's edge and the pad's
-    path, and the histogram of depth / mean over the region; written as PNG to ``file``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    metrics = removal_metrics(removal)
-    mean = metrics["removal_depth_mean_m"]
-    scale, unit = (1e9, "nm") if not (np.isfinite(mean) and mean >= 1e-6) else (1e6, "µm")
-    depth_um = np.ma.masked_where(~workpiece.surface.inside(
-        *np.meshgrid(removal.x_m, removal.y_m)), removal.depth_m * scale)
-    x_mm, y_mm = removal.x_m * 1e3, removal.y_m * 1e3
-    span = (x_mm[-1] - x_mm[0], y_mm[-1] - y_mm[0])
-    fig, (ax, hist) = plt.subplots(1, 2, figsize=(10, 6.2),
-                                   gridspec_kw={"width_ratios": [max(span[0] / span[1], 0.35) * 3,
-                                                                 1.6]})
-    vmax = 2.0 * mean * scale if np.isfinite(mean) and mean > 0 else None
-    mesh = ax.pcolormesh(x_mm, y_mm, depth_um, shading="nearest", cmap="viridis", vmin=0.0,
-                         vmax=vmax, rasterized=True)
-    fig.colorbar(mesh, ax=ax, label=f"removed depth [{unit}]", shrink=0.85)
-    ax.contour(x_mm, y_mm, removal.region_mask.astype(float), levels=[0.5], colors="w",
-               linewidths=1.0, linestyles="--")
-    if path_part_m is not None:
-        ax.plot(path_part_m[:, 0] * 1e3, path_part_m[:, 1] * 1e3, color="r", lw=0.3, alpha=0.7)
-    ax.set(xlabel="x (part) [mm]", ylabel="y (part) [mm]", aspect="equal",
-           title=title or f"{workpiece.name}: removal map")
-    region = removal.depth_m[removal.region_mask]
-    if region.size and mean > 0:
-        hist.hist(region / mean, bins=60, range=(0.0, 2.0), color="C0")
-    hist.axvline(0.5, color="k", ls=":", lw=1)
-    hist.set(xlabel="depth / mean (finished region)", ylabel="cells",
-             title=f"CoV {metrics['removal_depth_cov']:.3f}, covered "
-                   f"{metrics['coverage_fraction']:.3f}")
-    fig.tight_layout()
-    from baselines.files import write_with
-
-    write_with(file, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-    return file
