@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from planners.errors import PlanningError
     from planners.robot import load_robot
-    from surface_finish_env.planned_task import plan_weave_task
+    from surface_finish_env.planned_task import plan_weave_task, shipped_planner_options
     from surface_finish_env.scenarios import make_scenario_env
 
     try:
@@ -59,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"[1/3] {args.count} waypoints on the blade, time-optimal plan for "
               f"{args.robot} ...")
         t0 = time.perf_counter()
-        data, trajectory = plan_weave_task(robot, count=args.count)
+        # as the shipped plans: eq. 7 and the curvature bound, so the task follows the
+        # optimizer's own Cartesian path (the paper's pipeline)
+        data, trajectory = plan_weave_task(robot, count=args.count, **shipped_planner_options())
     except (OutputPathError, RenderingUnavailableError, PlanningError, ValueError) as exc:
         return fail("demo", exc)
     stats = trajectory.stats
@@ -68,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
           f" s + solve {stats.solve_time_s:.1f} s (wall {time.perf_counter() - t0:.1f} s); "
           f"path within {trajectory.max_path_deviation_m * 1e3:.2f} mm of the waypoint curve")
     task = data.task()
-    print(f"[2/3] path {task.path.length_m:.3f} m at v_d; running the reference controller on "
+    print(f"[2/3] path ({data.default_path_source} source) {task.path.length_m:.3f} m at v_d; "
+          f"running the reference controller on "
           f"'{args.scenario}' ...")
     env = make_scenario_env(args.scenario, robot=args.robot, task=task,
                             render_mode="rgb_array" if args.video else None)
