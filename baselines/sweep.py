@@ -180,7 +180,7 @@ def base_scores(settings: SweepSettings, scenario: str) -> dict[str, dict[str, f
     from baselines.training import evaluate_with_return
     from surface_finish_env.scenarios import make_scenario_env
 
-    env = make_scenario_env(scenario, robot=settings.training.robot)
+    env = make_scenario_env(scenario, **settings.training.env_options)
     names = dict.fromkeys([settings.residual.base, "reference"])
     return {name: evaluate_with_return(env, make_base_policy(env, name),
                                        settings.heldout_episodes, settings.heldout_seed)

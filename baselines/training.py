@@ -64,6 +64,9 @@ class TrainingSettings:
     n_envs: int = field(default=1, metadata={"doc": "parallel envs (> 1: subprocesses)"})
     seed: int = field(default=0, metadata={"doc": "model and training envs (env i: seed + i)"})
     robot: str = field(default="ur10", metadata={"doc": "robot"})
+    workpiece: str | None = field(default=None, metadata={
+        "doc": "part: a built-in name or a part file at the robot's default placement "
+               "(None: the env's default, the blade)"})
     net_arch: tuple[int, ...] = (128, 128)
     learning_rate: float = 3e-4
     # horizon ~ 100 steps = 0.8 s at 125 Hz: a few force-offset time constants
@@ -100,6 +103,17 @@ class TrainingSettings:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.learning_starts < 0:
             raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+        if self.workpiece is not None and not (isinstance(self.workpiece, str)
+                                               and self.workpiece):
+            raise ValueError(f"workpiece must be a part name or file, got {self.workpiece!r}")
+
+    @property
+    def env_options(self) -> dict[str, str]:
+        """The env keywords of every env of a run (training, evaluation, the saved agent's)."""
+        options = {"robot": self.robot}
+        if self.workpiece is not None:
+            options["workpiece"] = self.workpiece
+        return options
         if not all(int(n) >= 1 for n in self.net_arch):
             raise ValueError(f"net_arch must be positive layer sizes, got {self.net_arch}")
         if not (0.0 < self.gamma <= 1.0 and self.learning_rate > 0.0):
@@ -172,7 +186,7 @@ def make_training_env(settings: TrainingSettings, residual: ResidualSettings,
     )
 
     factory = functools.partial(make_residual_env, settings.scenario, residual,
-                                robot=settings.robot)
+                                **settings.env_options)
     fns = [factory] * settings.n_envs
     venv = SubprocVecEnv(fns) if settings.n_envs > 1 else DummyVecEnv(fns)
     venv.seed(settings.seed)
@@ -292,7 +306,7 @@ class _EvalLog:
 def base_levels(settings: TrainingSettings, residual: ResidualSettings, episodes: int,
                 seed: int) -> dict[str, dict[str, float]]:
     """The base controller alone (and the reference, if the base is another) on the seeds."""
-    env = make_scenario_env(settings.scenario, robot=settings.robot)
+    env = make_scenario_env(settings.scenario, **settings.env_options)
     names = dict.fromkeys([residual.base, "reference"])
     return {name: evaluate_with_return(env, make_base_policy(env, name), episodes, seed)
             for name in names}
@@ -321,9 +335,9 @@ def train(settings: TrainingSettings, residual: ResidualSettings = ResidualSetti
     writer = _EvalLog(out, base, meta)
     venv = make_training_env(settings, residual, out / "monitor.csv")
     normalizer = venv if settings.normalize_observations else None
-    eval_env = make_scenario_env(settings.scenario, robot=settings.robot)
+    eval_env = make_scenario_env(settings.scenario, **settings.env_options)
     config = ResidualConfig(settings.algo, settings.scenario, residual,
-                            {"robot": settings.robot}, settings.normalize_observations)
+                            settings.env_options, settings.normalize_observations)
     callbacks = [
         _eval_callback_class()(eval_env, residual, settings, writer, normalizer, out / "best",
                                config),

@@ -378,3 +378,22 @@ def test_documented_sizes_are_the_layouts():
             == str(residual.AGENT_OBSERVATION_SIZE))
     assert f"the env observation ({OBSERVATION_SIZE}," in " ".join(doc.split())
     assert residual.TWIST_SIZE == residual.ResidualSettings().twist_scale.size
+
+
+@pytest.mark.slow
+def test_an_agent_trained_on_another_part_is_evaluated_on_it(tmp_path):
+    """``train --workpiece`` trains, evaluates and saves on that part, and the saved agent
+    rebuilds its env on it (the sweep's trials and held-out scores go through the same)."""
+    from baselines.cli import main
+
+    out = tmp_path / "saddle_agent"
+    assert main(["train", "--algo", "sac", "--timesteps", "150", "--learning-starts", "50",
+                 "--eval-every", "150", "--eval-episodes", "1", "--workpiece", "saddle",
+                 "--out", str(out), "--no-progress"]) == 0
+    config = json.loads((out / CONFIG_FILE).read_text())
+    assert config["env_options"] == {"robot": "ur10", "workpiece": "saddle"}
+    env, _ = load_residual_policy(out, SCENARIO)
+    assert env.unwrapped.task.workpiece.name == "saddle"
+    log = json.loads((out / "eval_log.json").read_text())
+    assert log["training"]["workpiece"] == "saddle"
+    env.close()

@@ -31,6 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from baselines.residual import BASE_POLICIES, ResidualSettings
     from baselines.sweep import HELDOUT_SEED
     from baselines.training import TrainingSettings
+    from planners.parts import BUILTIN_PARTS
     from planners.robot import ROBOT_URDFS
     from surface_finish_env.scenarios import SCENARIOS
 
@@ -45,6 +46,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="training seeds, a trial each (default: 0 1 2 3 4)")
     add_field_argument(p, "--timesteps", t, "timesteps", "env steps per trial", type=int)
     add_field_argument(p, "--robot", t, "robot", "robot", choices=sorted(ROBOT_URDFS))
+    add_field_argument(p, "--workpiece", t, "workpiece", "part: a built-in name ("
+                       f"{', '.join(BUILTIN_PARTS)}) or a part file at the robot's default "
+                       "placement", metavar="SOURCE")
     add_field_argument(p, "--base", r, "base", "base controller", choices=BASE_POLICIES)
     add_schedule_arguments(p, t, " (reported to Tune)")
     p.add_argument("--heldout-episodes", type=positive_int, default=10,
@@ -93,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         settings = SweepSettings(
             training=TrainingSettings(
                 algo=args.algo, scenario=args.scenario[0], timesteps=args.timesteps,
-                robot=args.robot, learning_starts=args.learning_starts,
+                robot=args.robot, workpiece=args.workpiece, learning_starts=args.learning_starts,
                 eval_every_steps=args.eval_every_steps, eval_episodes=args.eval_episodes,
                 checkpoint_every_steps=args.checkpoint_every_steps),
             residual=ResidualSettings(base=args.base), seeds=tuple(args.seeds),

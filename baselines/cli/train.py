@@ -16,6 +16,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from baselines.algorithms import ALGORITHMS
     from baselines.residual import BASE_POLICIES, ResidualSettings
     from baselines.training import TrainingSettings
+    from planners.parts import BUILTIN_PARTS
     from planners.robot import ROBOT_URDFS
     from surface_finish_env.scenarios import SCENARIOS
 
@@ -32,6 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_field_argument(p, "--seed", t, "seed", "seed of the model and the training envs",
                        type=int)
     add_field_argument(p, "--robot", t, "robot", "robot", choices=sorted(ROBOT_URDFS))
+    add_field_argument(p, "--workpiece", t, "workpiece", "part: a built-in name ("
+                       f"{', '.join(BUILTIN_PARTS)}) or a part file at the robot's default "
+                       "placement", metavar="SOURCE")
     add_field_argument(p, "--base", r, "base", "base controller", choices=BASE_POLICIES)
     add_field_argument(p, "--force-scale", r, "force_scale_N",
                        "force setpoint offset at full residual [N]", type=float)
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         settings = TrainingSettings(
             algo=args.algo, scenario=args.scenario, timesteps=args.timesteps,
-            n_envs=args.n_envs, seed=args.seed, robot=args.robot,
+            n_envs=args.n_envs, seed=args.seed, robot=args.robot, workpiece=args.workpiece,
             gamma=args.gamma, learning_starts=args.learning_starts,
             eval_every_steps=args.eval_every_steps, eval_episodes=args.eval_episodes,
             checkpoint_every_steps=args.checkpoint_every_steps,
