@@ -42,6 +42,7 @@ import numpy as np
 from baselines.files import claim_output_dir, write_json, write_text, write_with
 from baselines.residual import ResidualSettings
 from baselines.training import EVAL_METRICS, TrainingSettings
+from planners.parts import DEFAULT_PART
 
 HELDOUT_SEED = 2_000_000
 """First held-out seed of the final scores (``bench_residual``'s): disjoint from the training
@@ -347,8 +348,10 @@ def markdown_tables(report: dict[str, Any]) -> str:
     """``sweep.md``: per scenario, one row per trial, the mean ± std over seeds, the
     baselines alone, all on the held-out seeds."""
     seeds = report["heldout_seeds"]
+    part = report["training"].get("workpiece") or DEFAULT_PART
     lines = [f"# Sweep: {report['training']['algo'].upper()} residual on "
-             f"{report['residual']['base']}, {report['training']['timesteps']} steps per trial",
+             f"{report['residual']['base']}, {report['training']['timesteps']} steps per trial, "
+             f"{report['training']['robot']} on {part}",
              "", f"Held-out seeds {seeds[0]}-{seeds[1]} ({report['heldout_episodes']} episodes); "
              f"sweep wall time {report['sweep_wall_time_s']:.0f} s on "
              f"{report['cluster']['address']} Ray ({report['cluster']['cpus']} CPUs, "
