@@ -79,13 +79,16 @@ def damping_for(sigma_min: float, sigma_threshold: float, damping_max: float) ->
 def damped_inverse_solve(
     jacobian: np.ndarray, twist: np.ndarray, sigma_threshold: float, damping_max: float
 ) -> tuple[np.ndarray, float, float]:
-    """(q̇, σ_min, λ): q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ V through one SVD (module docstring)."""
+    """(q̇, σ_min, λ): q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ V through one SVD (module docstring); ``twist``
+    (6,) or (6, k): k twists through the same factorization, q̇ then (n, k)."""
     u, s, vt, info = lapack.dgesdd(jacobian)
     if info != 0:
         raise np.linalg.LinAlgError(f"SVD of the Jacobian failed (LAPACK info {info})")
     sigma_min = float(s[-1])
     lam = damping_for(sigma_min, sigma_threshold, damping_max)
     gain = s / (s * s + lam * lam) if lam > 0.0 else 1.0 / s
+    if np.ndim(twist) == 2:
+        gain = gain[:, None]
     return vt.T @ (gain * (u.T @ twist)), sigma_min, lam
 
 
@@ -133,17 +136,11 @@ def heading_last_joint_velocity_command(
     and more at a corner): the speed error of the finishing pass. ``velocity_scale`` is the
     factor applied to V_a; ``heading_scale`` is α.
     """
-    u, s, vt, info = lapack.dgesdd(jacobian_tool)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"SVD of the Jacobian failed (LAPACK info {info})")
-    sigma_min = float(s[-1])
-    lam = damping_for(sigma_min, sigma_threshold, damping_max)
-    gain = s / (s * s + lam * lam) if lam > 0.0 else 1.0 / s
     twists = np.zeros((6, 2))
     twists[:, 0] = twist_tool
     twists[5, 0] = 0.0
     twists[5, 1] = twist_tool[5]
-    q = vt.T @ (gain[:, None] * (u.T @ twists))
+    q, sigma_min, lam = damped_inverse_solve(jacobian_tool, twists, sigma_threshold, damping_max)
     qa, qb = q[:, 0], q[:, 1]
     limits = np.asarray(velocity_limits, dtype=float)
     moving = np.abs(qb) > 0.0
