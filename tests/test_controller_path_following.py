@@ -252,3 +252,18 @@ def test_naive_tracks_nominal_path(path):
     lateral = lateral_errors(path, result.p_world[settled])
     assert np.sqrt(np.mean(lateral**2)) <= 0.5e-3
     assert np.sqrt(np.mean((result.force[settled] - F_D) ** 2)) <= 1.0
+
+
+def test_a_governed_heading_at_rest_gives_a_finite_command(path, monkeypatch):
+    """Off the part the travel gate holds the feed at 0 (ds̄/dt = 0) while the heading
+    governor may still be turning the reference: the command stays finite."""
+    from planners.controller.heading import GovernedHeading, HeadingGovernor
+
+    q = start_configuration(path, s=2.0)
+    controller = PathFollowingController(robot(), path)
+    controller.reset(q)
+    n = np.array([0.0, 0.0, 1.0])
+    turned = GovernedHeading(np.array([1.0, 0.0, 0.0]), 2.0 * np.cross(n, [1.0, 0.0, 0.0]))
+    monkeypatch.setattr(HeadingGovernor, "update", lambda self, t, axis, dt: turned)
+    command = controller.command(q, 0.0, False, DT)
+    assert np.all(np.isfinite(command.joint_velocity))

@@ -147,7 +147,10 @@ class PathFollowingController(PathControllerBase):
             direction, direction_rate, direction_speed = (
                 governed.direction_world, governed.direction_rate_world, 1.0)
             roll_tangent = governed.direction_world
-            roll_tangent_rate = governed.direction_rate_world / rate
+            # per unit s̄ as desired_roll_rate takes it; its term is multiplied there by the
+            # direction's component along the axis, which is 0: nothing lost at rest (rate 0)
+            roll_tangent_rate = (governed.direction_rate_world / rate if rate > 0.0
+                                 else np.zeros(3))
         y_tool = R[:, 1]
         angles = velocity_direction_angles(y_tool)
         desired = velocity_direction_angles(direction)
