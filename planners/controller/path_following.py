@@ -10,7 +10,9 @@ Per step (``PathFollowingController.command``):
    orientation loop can follow; point values alias on a cornered path), and the tool moves
    along the secant of P̄ ahead of s̄_c plus the same β_s DC (``travel_world``).
 3. Direction of travel = tool Y: angles θ, ψ vs θ_d, ψ_d of t (eqs. 25-26), feedforward ε_j
-   (eqs. 27-28), PID law u_j (eq. 29), base angular velocity ω_b (eq. 30).
+   (eqs. 27-28), PID law u_j (eq. 29), base angular velocity ω_b (eq. 30). Beyond the paper,
+   where t turns about the tool axis faster than ``heading_rate_max_rad_s``, the law follows
+   ``HeadingGovernor``'s rate-limited reference instead of t (heading.py).
 4. Optional (``hold_tool_axis``): the rate about tool Y from ``ToolAxisHold`` (tool_axis.py),
    its feedforward from the averaged path and tool axis.
 5. Along tool Z: in contact the impedance law (eq. 33); out of contact the approach law
