@@ -106,6 +106,11 @@ class TrainingSettings:
         if self.workpiece is not None and not (isinstance(self.workpiece, str)
                                                and self.workpiece):
             raise ValueError(f"workpiece must be a part name or file, got {self.workpiece!r}")
+        if not all(int(n) >= 1 for n in self.net_arch):
+            raise ValueError(f"net_arch must be positive layer sizes, got {self.net_arch}")
+        if not (0.0 < self.gamma <= 1.0 and self.learning_rate > 0.0):
+            raise ValueError(f"need 0 < gamma <= 1 and learning_rate > 0, got gamma "
+                             f"{self.gamma}, learning_rate {self.learning_rate}")
 
     @property
     def env_options(self) -> dict[str, str]:
@@ -114,11 +119,6 @@ class TrainingSettings:
         if self.workpiece is not None:
             options["workpiece"] = self.workpiece
         return options
-        if not all(int(n) >= 1 for n in self.net_arch):
-            raise ValueError(f"net_arch must be positive layer sizes, got {self.net_arch}")
-        if not (0.0 < self.gamma <= 1.0 and self.learning_rate > 0.0):
-            raise ValueError(f"need 0 < gamma <= 1 and learning_rate > 0, got gamma "
-                             f"{self.gamma}, learning_rate {self.learning_rate}")
 
 
 @dataclass(frozen=True)
