@@ -340,6 +340,11 @@ def test_cli_rejects_bad_options_clearly(tmp_path, capsys, monkeypatch):
     assert main(["train", "--tensorboard", "--timesteps", "10", "--out", str(tmp_path)]) == 2
     assert "pip install tensorboard" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # nothing trained
+    missing = tmp_path / "no_such_part.stl"
+    assert main(["train", "--workpiece", str(missing), "--timesteps", "10", "--out",
+                 str(tmp_path / "run")]) == 2
+    assert "the part file does not exist" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # no output folder either
 
 
 def test_train_refuses_an_earlier_run_unless_overwrite(tmp_path, capsys):

@@ -44,6 +44,7 @@ def test_sweep_without_ray_names_the_extra(monkeypatch, tmp_path, capsys):
     (["--address", "http://head"], "is not a Ray address"),
     (["--seeds", "1", "1"], "seeds must differ"),
     (["--timesteps", "0"], "timesteps must be >= 1"),
+    (["--workpiece", "teapot"], "teapot: neither a built-in part"),
 ])
 def test_bad_sweep_input_is_named_before_any_work(extra, message, tmp_path, capsys):
     out = tmp_path / "sweep"

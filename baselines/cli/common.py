@@ -19,6 +19,17 @@ def fail(command: str, error: BaseException | str) -> int:
     return EXIT_BAD_INPUT
 
 
+def check_workpiece(robot: str, workpiece: str | None) -> None:
+    """Load ``workpiece`` (a built-in name or a part file) as every env of the run will, so a
+    bad one is a named ``ValueError`` before any output or training (None: the default part)."""
+    if workpiece is None:
+        return
+    from surface_finish_env.config import SetupConfig
+    from surface_finish_env.env import resolve_workpiece
+
+    resolve_workpiece(SetupConfig(robot=robot, workpiece=workpiece))
+
+
 def positive_int(text: str) -> int:
     """An argparse type: an integer >= 1."""
     value = int(text)

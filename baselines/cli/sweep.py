@@ -13,6 +13,7 @@ import argparse
 from baselines.cli.common import (
     add_field_argument,
     add_schedule_arguments,
+    check_workpiece,
     choices_text,
     fail,
     positive_int,
@@ -105,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
             cpus_per_trial=args.cpus_per_trial, heldout_episodes=args.heldout_episodes,
             heldout_seed=args.heldout_seed, overwrite=args.overwrite,
             verbose=0 if args.quiet else 1, extra_baselines=extra)
+        check_workpiece(args.robot, args.workpiece)
         prepare_sweep_dir(args.out, overwrite=args.overwrite)
         report = run_sweep(settings)
     except (ScaleExtraMissingError, RayAddressError, OutputPathError, ValueError) as exc:

@@ -9,7 +9,13 @@ from __future__ import annotations
 
 import argparse
 
-from baselines.cli.common import add_field_argument, add_schedule_arguments, choices_text, fail
+from baselines.cli.common import (
+    add_field_argument,
+    add_schedule_arguments,
+    check_workpiece,
+    choices_text,
+    fail,
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -85,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
             normal_scale_mps=args.normal_scale_mps, linear_scale_mps=args.linear_scale_mps,
             angular_scale_rad_s=args.angular_scale_rad_s,
             force_reward_scale=args.force_reward_scale)
+        check_workpiece(settings.robot, settings.workpiece)
         if settings.tensorboard:
             from baselines.training import check_tensorboard
 
