@@ -26,6 +26,14 @@ MUMPS's automatic ordering (the former default) beside it; ``--max-solve-s`` ski
 after the first whose solve exceeded it.
 
     python benchmarks/bench_planner.py --scaling [--sizes 7,44,100,200,400] [--reference]
+
+With ``--programs`` instead: raster programs on the UR10 blade at each of ``--margins`` (128 to
+765 waypoints), each planned in pieces (``planners.program_planning``, ``--workers`` side by
+side) and, up to ``--single-max-waypoints``, as one problem (IPOPT's wall time limited by
+``--single-max-s``): waypoints, passes, pieces, variables, iterations, solves, status, total,
+total per waypoint, v_d, T_f, turn time and the dense q̈ and speed checks.
+
+    python benchmarks/bench_planner.py --programs [--margins 0.10,0.06,0.04,0.02] [--json F]
 """
 
 from __future__ import annotations
@@ -260,6 +268,86 @@ def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
     return rows
 
 
+@dataclass(frozen=True)
+class ProgramRow:
+    solver: str  # "single" (one problem) or "pieces" (planners.program_planning)
+    margin_m: float
+    n_waypoints: int
+    n_passes: int
+    n_pieces: int
+    n_variables: int
+    iterations: int
+    solves: int
+    status: str
+    total_s: float
+    solve_per_waypoint_s: float
+    speed_mps: float
+    duration_s: float
+    turn_time_s: float
+    acceleration_excess_dense: float
+    speed_spread_dense: float  # on the constant-speed intervals only
+
+
+def program_table(margins: list[float], intervals: int, workers: int, single_max_s: float,
+                  single_max_waypoints: int) -> list[ProgramRow]:
+    """Raster programs on the UR10 blade (default pattern, ``margins`` from the part's edge),
+    each planned in pieces and, up to ``single_max_waypoints``, as one problem (IPOPT's wall
+    time limited to ``single_max_s``)."""
+    from planners.parts import default_workpiece
+    from planners.program_planning import plan_program_in_pieces, split_at_turns
+    from planners.programs import RasterPattern, raster_waypoints
+
+    robot = load_robot("ur10")
+    rows = []
+    for margin in margins:
+        program = raster_waypoints(robot, default_workpiece("ur10", "blade"),
+                                   RasterPattern(margin_m=margin))
+        q, flags = program.q, program.raster.stage_on_pass()
+        pieces = split_at_turns(flags)
+        runs = [("pieces", pieces.n_pieces)]
+        if len(q) <= single_max_waypoints:
+            runs.append(("single", 1))
+        for solver, n_pieces in runs:
+            t0 = time.perf_counter()
+            if solver == "pieces":
+                traj = plan_program_in_pieces(robot, q, flags, workers=workers, pieces=pieces,
+                                              intervals_per_stage=intervals,
+                                              torque_fraction=TORQUE_FRACTION)
+            else:
+                traj = plan_time_optimal(robot, q, intervals_per_stage=intervals,
+                                         torque_fraction=TORQUE_FRACTION,
+                                         constant_speed_stages=flags, require_success=False,
+                                         ipopt_options={"max_wall_time": single_max_s})
+            total = time.perf_counter() - t0
+            st = traj.stats
+            stage_time = np.diff(traj.t_grid[traj.waypoint_index])
+            excess, spread = _program_dense_checks(robot, traj)
+            rows.append(r := ProgramRow(
+                solver, margin, len(q), program.raster.n_passes, n_pieces, st.n_variables,
+                st.iterations, st.solves, st.status, total, total / len(q), traj.speed_mps,
+                traj.duration_s, float(stage_time[~flags].sum()), excess, spread))
+            print(f"{r.margin_m:6.3f} {r.n_waypoints:5d} {r.n_passes:4d} {r.solver:6s} "
+                  f"{r.n_pieces:4d} {r.n_variables:7d} {r.iterations:6d} {r.solves:4d} "
+                  f"{r.total_s:8.1f} {r.solve_per_waypoint_s:8.4f} {r.speed_mps:8.5f} "
+                  f"{r.duration_s:8.3f} {r.turn_time_s:7.3f} {r.acceleration_excess_dense:6.3f} "
+                  f"{r.speed_spread_dense:7.4f}  {r.status}", flush=True)
+    return rows
+
+
+def _program_dense_checks(robot: RobotModel, traj: OptimalTrajectory) -> tuple[float, float]:
+    """max |q̈| / limit − 1 and the tool speed's (max − min) / v_d on the constant-speed
+    intervals, Pinocchio on 10 samples of eq. 12 per interval."""
+    data = robot.new_data()
+    t = traj.dense_times(10)
+    s = traj.sample(t)
+    k = np.clip(np.searchsorted(traj.t_grid, t, side="right") - 1, 0, traj.t_grid.size - 2)
+    steady = (traj.speed_constrained[:-1] & traj.speed_constrained[1:])[k]
+    speed = np.array([np.linalg.norm(robot.tcp_jacobian_world(q, data)[:3] @ qd)
+                      for q, qd in zip(s.q[steady], s.qd[steady], strict=True)])
+    excess = float(np.max(np.abs(s.qdd) / robot.acceleration_limits) - 1.0)
+    return excess, float(np.ptp(speed) / traj.speed_mps) if speed.size else float("nan")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", default=None, help="write the rows as JSON here")
@@ -274,7 +362,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", action="store_true",
                         help="scaling table: each size also with MUMPS's automatic ordering "
                              "(the planner's former default) beside it")
+    parser.add_argument("--programs", action="store_true",
+                        help="the program table (raster programs on the UR10 blade at each of "
+                             "--margins, in pieces and as one problem) instead")
+    parser.add_argument("--margins", type=_margins, default=[0.10, 0.06, 0.04, 0.02],
+                        help="program table: raster margins [m], comma-separated (default "
+                             "0.10,0.06,0.04,0.02: 128 to 765 waypoints)")
+    parser.add_argument("--intervals-per-stage", type=int, default=4,
+                        help="program table: n_p (default 4, as docs/finishing.md)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="program table: pieces planned side by side (default 2)")
+    parser.add_argument("--single-max-s", type=float, default=600.0,
+                        help="program table: IPOPT wall-time limit of the one-problem solve")
+    parser.add_argument("--single-max-waypoints", type=int, default=450,
+                        help="program table: larger programs are planned in pieces only")
     args = parser.parse_args(argv)
+    if args.programs:
+        print(f"{'margin':>6s} {'N+1':>5s} {'pass':>4s} {'solver':6s} {'pcs':>4s} "
+              f"{'vars':>7s} {'iter':>6s} {'slv':>4s} {'total':>8s} {'tot/wp':>8s} "
+              f"{'v_d':>8s} {'T':>8s} {'turns':>7s} {'qdd_x':>6s} {'spread':>7s}  status")
+        rows = program_table(args.margins, args.intervals_per_stage, args.workers,
+                             args.single_max_s, args.single_max_waypoints)
+        print("UR10 blade rasters (default pattern), IPOPT + MUMPS with the planner's defaults "
+              "(bounds between knots); times [s] wall on this machine, v_d [m/s]; turns: time "
+              "in the turns [s]; qdd_x: max |q̈|/limit - 1 and spread: (max-min)/v_d of the tool "
+              "speed on the constant-speed intervals, dense samples")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump([asdict(r) for r in rows], fh, indent=2)
+        return 0
     if args.scaling:
         print(f"{'N+1':>5s} {'order':5s} {'vars':>7s} {'iter':>5s} {'build':>7s} "
               f"{'solve':>8s} {'total':>8s} {'solve/wp':>8s} {'v_d':>8s} {'T':>8s}  status")
@@ -335,3 +451,14 @@ def _sizes(text: str) -> list[int]:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def _margins(text: str) -> list[float]:
+    try:
+        margins = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--margins: comma-separated floats, got {text!r}"
+                                         ) from exc
+    if not margins or min(margins) <= 0.0:
+        raise argparse.ArgumentTypeError(f"--margins: positive margins [m], got {text!r}")
+    return margins

@@ -36,6 +36,17 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   curvature ~190 1/m against 6.2 1/m for the part, for 3.4 % more v_d on the UR10 blade plan
   (docs/paper.md §2, "Why the optimal path has corners"). On the end stages it does not apply
   (the speed there is below v_d).
+- **Between the knots (beyond the paper; ``between_knots=True``, default).** Eq. 12's q̈ is
+  the quadratic through q̈_k, q̈_{k+½}, q̈_{k+1}; bounded at those three only it bulges past
+  its bound between them (by up to 24 % on the blade plans). Linear rows bound it at
+  τ = h/6, h/3, 2h/3, 5h/6 too, which holds |q̈| ≤ (1 + 1/24) q̈_max on the whole interval.
+  Likewise the tool speed, = v_d at the knots, strays between them (2.7 % spread on the UR10
+  blade plan, most where a stage or run of constant-speed stages begins or ends); on the
+  first and last interval of each stage and the first and last three of each run, it is held
+  within ±0.5 % of v_d at τ = h/6 … 5h/6 (band rows), and an interval elsewhere whose dense
+  speed strays over 1 % gets the rows in a re-solve (lazy, as below): a spread under 2 %.
+  The rows cost ~2x the solve time on the UR10 blade (10.7 s against 4.9 s, 54 against 41
+  iterations) and 0.06 % of its v_d.
 - **Path curvature (beyond the paper).** κ = ‖v × a‖ / ‖v‖³ of the TCP path (v = J_v q̇,
   a = J_v q̈ + J̇_v q̇) is bounded by ``curvature_bound`` (per stage: a multiple of the waypoint
   curve's own curvature there plus an allowance), written ‖v × a‖² ≤ κ_max² ‖v‖⁶. Like the
@@ -101,13 +112,17 @@ DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
 _CURVATURE_SAMPLES = 10  # dense samples per interval of the curvature check
 _CURVATURE_SLACK = 0.02  # relative excess of the dense curvature that adds rows
 _CURVATURE_MIN_SPEED = 0.05  # the check skips samples slower than this fraction of v_d
-_MAX_SOLVES = 4  # lazy rounds (midpoint torque, curvature) before giving up on the check
+_MAX_SOLVES = 4  # lazy rounds (midpoint torque, curvature, speed band) before giving up
 SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece (extrapolated)
 _DT_REF_S = 0.01  # Δt variables are scaled by this (the paper's initial Δt)
 _JIT_MIN_GRID = 200  # automatic jit pays for its compile time (~1 s, then cached) on large grids
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 MIDPOINT_TORQUE_MODES = ("on-violation", "always")
 _MIDPOINT_TORQUE_SLACK = 1e-6  # relative excess of a midpoint torque that triggers the re-solve
+_ACCELERATION_SAMPLES = (1 / 6, 1 / 3, 2 / 3, 5 / 6)  # q̈ rows between knots (τ / h)
+_SPEED_BAND = 0.005  # half-width of the speed band between knots, relative to v_d
+_SPEED_BAND_SAMPLES = (1 / 6, 1 / 3, 1 / 2, 2 / 3, 5 / 6)  # where the band is imposed (τ / h)
+_SPEED_BAND_CHECK = 0.01  # dense |speed / v_d − 1| of an interval that adds band rows to it
 
 
 @dataclass(frozen=True)
@@ -233,6 +248,10 @@ def plan_time_optimal(
     jit: bool | None = None,
     jit_cache: bool | str | Path = True,
     midpoint_torque: str = "on-violation",
+    between_knots: bool = True,
+    speed_limit_mps: float | None = None,
+    initial_trajectory: OptimalTrajectory | None = None,
+    tool_curve: CubicSpline | None = None,
     ipopt_options: dict | None = None,
     verbose: bool = False,
     require_success: bool = True,
@@ -272,6 +291,20 @@ def plan_time_optimal(
             a midpoint torque exceeds its bound; ``"always"``: bounded at midpoints from the
             start (the same problem once solved; a third larger torque block in every
             iteration).
+        between_knots: bound q̈ and the tool speed between the knots too (see the module
+            docstring); ``False``: at grid points and midpoints only (the paper's eq. 10).
+        speed_limit_mps: an upper bound on v_d [m/s] (the common speed of a program planned in
+            pieces, ``planners.program_planning``: minimum time puts v_d on the bound where the
+            stages allow it); ``None``: unbounded.
+        initial_trajectory: start IPOPT from this solution of the same waypoints and
+            intervals instead of the spline guess, slowed down uniformly (q̇ × r, q̈ × r²,
+            Δt_p / r) to ``speed_limit_mps`` where it is faster: a time-scaled solution
+            satisfies every constraint again but the torque bound, which slowing down rarely
+            breaks.
+        tool_curve: the waypoint curve the tool path is held to (path tolerance, eq. 7's l_p,
+            the curvature bound): a cubic spline with one piece per stage through the
+            waypoints' TCP positions, e.g. the pieces of a longer program's curve; ``None``:
+            ``trajectory.waypoint_curve`` of the waypoints.
         ipopt_options: extra IPOPT options, e.g. ``{"print_timing_statistics": "yes"}``.
         verbose: print IPOPT's iteration log.
         require_success: raise ``PlanningError`` unless IPOPT converges.
@@ -305,7 +338,21 @@ def plan_time_optimal(
     if constant_speed_stages is not None:
         constrained, ramp = _stage_speed_masks(layout, constant_speed_stages, ramp_end_stages)
     points_tcp = np.array([robot.tcp_pose(q).translation for q in waypoints])
-    curve = waypoint_curve(points_tcp)
+    curve = waypoint_curve(points_tcp) if tool_curve is None else _check_tool_curve(
+        tool_curve, points_tcp)
+    if initial_trajectory is not None and not (
+            isinstance(initial_trajectory, OptimalTrajectory)
+            and np.array_equal(initial_trajectory.intervals_per_stage, intervals)
+            and np.allclose(initial_trajectory.q_grid[initial_trajectory.waypoint_index],
+                            waypoints, atol=1e-6)):
+        raise PlanningError("initial_trajectory must be an OptimalTrajectory through the same "
+                            "waypoints with the same intervals_per_stage")
+    if speed_limit_mps is not None:
+        _check_scalar("speed_limit_mps", speed_limit_mps, 0.0, np.inf)
+        if not constrained.any():
+            raise PlanningError("speed_limit_mps is given but no stage has the constant speed "
+                                "(v_d is not defined)")
+        guess = _slowed_guess(dyn, layout, guess, constrained, speed_limit_mps)
     use_jit = (compiler_available() and layout.n_grid >= _JIT_MIN_GRID) if jit is None \
         else bool(jit)
     cache_dir = (default_cache_dir() if jit_cache is True else None if jit_cache is False
@@ -321,13 +368,17 @@ def plan_time_optimal(
                    else np.full(n_stages, np.inf))
     interval_kappa = stage_kappa[layout.stage_of_interval]  # bound per interval [1/m]
     curved = np.zeros(layout.n_grid - 1, dtype=bool)  # intervals with curvature rows
+    steady = constrained[:-1] & constrained[1:]  # intervals at constant speed
+    banded = (steady & (_run_edges(steady) | _stage_edges(layout)) if between_knots
+              else np.zeros_like(steady))  # intervals with speed band rows
     build_time, solve_time, iterations, solves, t_build = 0.0, 0.0, 0, 0, t_start
     warm = None  # (x, multipliers by constraint group, λ_x) of the previous solve
     while True:
         built = _build_nlp(dyn, robot, layout, waypoints, guess, curve, constrained, ramp,
                            tau_max, (lo_dt, hi_dt), path_tolerance_m, use_jit, cache_dir,
                            with_midpoint_torque, stage_length,
-                           (curved, interval_kappa) if curved.any() else None)
+                           (curved, interval_kappa) if curved.any() else None, between_knots,
+                           banded, speed_limit_mps, initial_trajectory)
         nlp = built.nlp
         solver_options = {**options, **(nlp.options if exact_hessian
                                         else {"jac_g": nlp.options["jac_g"]})}
@@ -357,17 +408,45 @@ def plan_time_optimal(
         kappa = _dense_curvature(dyn, trajectory)  # (K-1,) max over each interval [1/m]
         over = kappa > (1.0 + _CURVATURE_SLACK) * interval_kappa
         torque_over = not with_midpoint_torque and excess.max() > _MIDPOINT_TORQUE_SLACK
-        if not success or solves >= _MAX_SOLVES or not (torque_over or (over & ~curved).any()):
+        off_speed = (between_knots & steady
+                     & (_dense_speed_deviation(dyn, trajectory) > _SPEED_BAND_CHECK))
+        if not success or solves >= _MAX_SOLVES or not (
+                torque_over or (over & ~curved).any() or (off_speed & ~banded).any()):
             # done, or only intervals with rows over their bound: the rows hold it at the
             # knots, between them the curvature may exceed it (as q̈ does)
             return replace(trajectory, max_path_curvature_per_m=float(kappa.max()))
-        # out of bounds: solve again from here with the midpoint torques bounded and curvature
-        # rows on the intervals over their bound
+        # out of bounds: solve again from here with the midpoint torques bounded, curvature
+        # rows on the intervals over their bound and speed band rows where it strays
         with_midpoint_torque = with_midpoint_torque or torque_over
         curved |= over
+        banded |= off_speed
         warm = (x, _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
                 np.asarray(sol["lam_x"]).ravel())
         t_build = time.perf_counter()
+
+
+def _slowed_guess(dyn: CasadiDynamics, layout: _Layout, guess: SplineGuess,
+                  constrained: np.ndarray, speed_limit_mps: float) -> SplineGuess:
+    """``guess`` slowed down uniformly to the mean tool speed ``speed_limit_mps`` on the
+    constant-speed points where it is faster (slower in time, it keeps every limit)."""
+    _, v_guess = _guess_points(dyn, layout, guess, constrained)
+    if v_guess <= speed_limit_mps:
+        return guess
+    times = guess.knot_times_s * (v_guess / speed_limit_mps)
+    return SplineGuess(CubicSpline(times, guess.spline(guess.knot_times_s), bc_type="clamped"),
+                       times)
+
+
+def _check_tool_curve(curve: CubicSpline, points_tcp: np.ndarray) -> CubicSpline:
+    """``curve`` if it is a cubic spline with one piece per stage through ``points_tcp``."""
+    if not isinstance(curve, CubicSpline) or curve.c.shape[:2] != (4, len(points_tcp) - 1):
+        raise PlanningError(f"tool_curve must be a CubicSpline with {len(points_tcp) - 1} "
+                            f"pieces (one per stage), got {curve!r}")
+    miss = float(np.max(np.linalg.norm(curve(curve.x) - points_tcp, axis=1)))
+    if miss > 1e-7:
+        raise PlanningError(f"tool_curve misses the waypoints' TCP positions by up to "
+                            f"{miss:.2e} m")
+    return curve
 
 
 def validate_waypoints(robot: RobotModel, waypoints_q: np.ndarray) -> np.ndarray:
@@ -476,7 +555,10 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
                tau_max: np.ndarray, dt_bounds: tuple[float, float],
                path_tolerance_m: float | None, jit: bool, cache_dir: Path | None,
                midpoint_torque: bool, stage_length: bool = False,
-               curvature: tuple[np.ndarray, np.ndarray] | None = None) -> _Nlp:
+               curvature: tuple[np.ndarray, np.ndarray] | None = None,
+               between_knots: bool = False, speed_band: np.ndarray | None = None,
+               speed_limit: float | None = None,
+               start: OptimalTrajectory | None = None) -> _Nlp:
     n, nz, k_grid = layout.n_joints, layout.n_z, layout.n_grid
     n_points = 2 * k_grid - 1
     idx_grid, idx_mid, idx_dt, idx_v = _indices(layout)
@@ -519,6 +601,30 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
             var = np.vstack([idx_grid[:2 * n, mask], np.full((1, int(mask.sum())), idx_v)])
             blocks.append(_block(name, fid, [loc, par], speed, var,
                                  np.full((1, 1), 1.0 / v_guess**2), low, 0.0))
+
+    # Speed between knots, on the intervals in ``speed_band``: at τ = h/4, h/2, 3h/4 of eq. 12
+    # (q from q̇, q̇ from q̈) (1 − δ) v_d ≤ ‖J_v q̇‖ ≤ (1 + δ) v_d, δ = _SPEED_BAND, squared
+    # and scaled as the rows above.
+    if speed_band is not None and speed_band.any():
+        loc = ca.SX.sym("l", 3 * nz + 2)  # z_k, z_{k+½}, z_{k+1}, Δt_p, v_d
+        zk, zm, zk1 = loc[:nz], loc[nz:2 * nz], loc[2 * nz:3 * nz]
+        h, v_d = _DT_REF_S * loc[3 * nz], loc[3 * nz + 1]
+        rows = []
+        for f in _SPEED_BAND_SAMPLES:
+            q_f = _hermite_simpson_at(f, h, zk[:n], zk[n:2 * n], zm[n:2 * n], zk1[n:2 * n])
+            qd_f = _hermite_simpson_at(f, h, zk[n:2 * n], zk[2 * n:], zm[2 * n:], zk1[2 * n:])
+            speed_sq = ca.sumsqr(dyn.tcp(q_f, qd_f)[2])
+            rows += [(speed_sq - (1.0 + _SPEED_BAND) ** 2 * v_d**2) * par[0],
+                     (speed_sq - (1.0 - _SPEED_BAND) ** 2 * v_d**2) * par[0]]
+        var = np.vstack([idx_grid[:, :-1][:, speed_band], idx_mid[:, speed_band],
+                         idx_grid[:, 1:][:, speed_band],
+                         idx_dt[layout.stage_of_interval][None, speed_band],
+                         np.full((1, int(speed_band.sum())), idx_v)])
+        below = np.tile([[-np.inf], [0.0]], (len(_SPEED_BAND_SAMPLES), 1))
+        above = np.tile([[0.0], [np.inf]], (len(_SPEED_BAND_SAMPLES), 1))
+        blocks.append(_block("tool speed between knots (eq. 12 at h/4, h/2, 3h/4)",
+                             "speed_between_knots", [loc, par], ca.vertcat(*rows), var,
+                             np.full((1, 1), 1.0 / v_guess**2), below, above))
 
     # Path tolerance: ‖p_tcp(q) − c_p(σ̂(q))‖² ≤ tol², σ̂ one Gauss-Newton foot-point step from
     # the guess's foot point σ_0, kept inside the path ends (conservative: any curve point is at
@@ -580,6 +686,24 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
         blocks.append(_block("path curvature (|v x a| <= kappa_max |v|^3)", "curvature",
                              [z, par], excess, idx_points[:, points], params, -np.inf, 0.0))
 
+    # q̈ between knots: the quadratic through q̈_k, q̈_{k+½}, q̈_{k+1} (eq. 12) at τ = h/6,
+    # h/3, 2h/3, 5h/6 within ±q̈_max. With the knots and the midpoint bounded too (samples
+    # h/6 apart), |q̈| ≤ (1 + 1/24) q̈_max on the whole interval: a quadratic within ±1 at
+    # samples d apart exceeds 1 by at most c d²/4, c ≤ 2 / (D² − d²/4) its curvature, D ≥ 7/12
+    # the distance from its vertex to the far end of the interval.
+    if between_knots:
+        loc = ca.SX.sym("l", 3 * n)
+        a_k, a_m, a_k1 = loc[:n], loc[n:2 * n], loc[2 * n:]
+        rows = []
+        for f in _ACCELERATION_SAMPLES:  # Lagrange weights of the three nodes at τ = f h
+            w_k, w_m, w_k1 = 2 * (f - 0.5) * (f - 1), -4 * f * (f - 1), 2 * f * (f - 0.5)
+            rows.append(w_k * a_k + w_m * a_m + w_k1 * a_k1)
+        limit = np.tile(robot.acceleration_limits, len(_ACCELERATION_SAMPLES))[:, None]
+        var = np.vstack([idx_grid[2 * n:, :-1], idx_mid[2 * n:], idx_grid[2 * n:, 1:]])
+        blocks.append(_block("acceleration bound between knots (eq. 12 at h/6 ... 5h/6)",
+                             "acceleration_between_knots", [loc, par0], ca.vertcat(*rows),
+                             var, no_par, -limit, limit))
+
     # Variable bounds: limits, waypoints (eq. 8), rest at both ends (eq. 4), Δt_p.
     lower = np.concatenate([robot.position_lower, -robot.velocity_limits,
                             -robot.acceleration_limits])
@@ -598,6 +722,15 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
     x0[idx_points] = x0_z
     x0[idx_dt] = np.diff(guess.knot_times_s) / layout.intervals / _DT_REF_S
     x0[idx_v] = v_guess
+    if speed_limit is not None:
+        ubx[idx_v] = x0[idx_v] = speed_limit
+    if start is not None:  # a solution of the same stages, slowed down to the speed limit
+        rate = 1.0 if speed_limit is None else min(1.0, speed_limit / start.speed_mps)
+        for idx, (q, qd, qdd) in ((idx_grid, (start.q_grid, start.qd_grid, start.qdd_grid)),
+                                  (idx_mid, (start.q_mid, start.qd_mid, start.qdd_mid))):
+            x0[idx] = np.hstack([q, rate * qd, rate**2 * qdd]).T
+        x0[idx_dt] = start.stage_dt_s / rate / _DT_REF_S
+        x0[idx_v] = rate * start.speed_mps
     weights = np.zeros(layout.n_variables)
     weights[idx_dt] = _DT_REF_S * layout.intervals  # eq. 11: T_f = Σ_p n_p Δt_p
     nlp = assemble_nlp(layout.n_variables, weights, blocks, jit, cache_dir)
@@ -634,6 +767,38 @@ def _constant_speed_stages(layout: _Layout, constrained: np.ndarray) -> np.ndarr
                      constrained[layout.waypoint_index[p + 1]] for p in range(layout.n_stages)])
 
 
+def _run_edges(steady: np.ndarray, width: int = 3) -> np.ndarray:
+    """The first and last ``width`` intervals of each run of constant-speed intervals: where
+    the speed between knots strays most (the ramp's or turn's acceleration carries over)."""
+    edges = np.zeros_like(steady)
+    padded = np.concatenate([[False], steady, [False]])
+    starts = np.flatnonzero(padded[1:-1] & ~padded[:-2])
+    stops = np.flatnonzero(padded[1:-1] & ~padded[2:]) + 1
+    for a, b in zip(starts, stops, strict=True):
+        edges[a:min(a + width, b)] = True
+        edges[max(b - width, a):b] = True
+    return edges
+
+
+def _stage_edges(layout: _Layout) -> np.ndarray:
+    """The first and last interval of each stage (next to a waypoint, where Δt_p changes)."""
+    first = layout.waypoint_index[:-1]
+    edges = np.zeros(layout.n_grid - 1, dtype=bool)
+    edges[first] = edges[first + layout.intervals - 1] = True
+    return edges
+
+
+def _dense_speed_deviation(dyn: CasadiDynamics, trajectory: OptimalTrajectory) -> np.ndarray:
+    """Largest |‖J_v q̇‖ / v_d − 1| on ``_CURVATURE_SAMPLES`` samples of eq. 12 in each
+    interval (K-1,)."""
+    m = _CURVATURE_SAMPLES
+    t = trajectory.dense_times(m)[:-1]
+    sample = trajectory.sample(t)
+    v = np.asarray(dyn.tcp.map(t.size)(sample.q.T, sample.qd.T)[2])
+    deviation = np.abs(np.linalg.norm(v, axis=0) / trajectory.speed_mps - 1.0)
+    return deviation.reshape(-1, m).max(axis=1)
+
+
 def _max_curvature(curve: CubicSpline, a: float, b: float, samples: int = 64) -> float:
     """Largest curvature ‖c' × c''‖ / ‖c'‖³ [1/m] of ``curve`` on [a, b]."""
     phi = np.linspace(a, b, samples)
@@ -657,6 +822,12 @@ def _dense_curvature(dyn: CasadiDynamics, trajectory: OptimalTrajectory) -> np.n
     kappa = np.where(fast, np.linalg.norm(np.cross(v, a), axis=1)
                      / np.where(fast, speed, 1.0) ** 3, 0.0)
     return kappa.reshape(-1, m).max(axis=1)
+
+
+def _hermite_simpson_at(f: float, h, x0, f0, fm, f1):
+    """Eq. 12 at τ = f h of an interval from X_k = ``x0`` and F_k, F_{k+½}, F_{k+1}."""
+    return x0 + h * (f * f0 + 0.5 * f**2 * (-3.0 * f0 + 4.0 * fm - f1)
+                     + f**3 * (2.0 * f0 - 4.0 * fm + 2.0 * f1) / 3.0)
 
 
 def _block(name: str, fid: str, inputs: list, expr: ca.SX, var_index: np.ndarray,

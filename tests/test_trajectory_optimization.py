@@ -63,6 +63,35 @@ def test_bounds_respected_at_grid_points_and_midpoints(solved, robot):
     assert np.all(solved.stage_dt_s >= 1e-4 - 1e-12) and np.all(solved.stage_dt_s <= 0.2 + 1e-12)
 
 
+def _dense_excess(traj, robot) -> tuple[float, float]:
+    """Independent check on 40 samples per interval of eq. 12: max |q̈| / q̈_max − 1, and the
+    spread (max − min) / v_d of the tool speed (Pinocchio) on the constant-speed intervals."""
+    t = traj.dense_times(40)
+    s = traj.sample(t)
+    data = robot.new_data()
+    speed = np.array([np.linalg.norm(robot.tcp_jacobian_world(q, data)[:3] @ qd)
+                      for q, qd in zip(s.q, s.qd, strict=True)])
+    k = np.clip(np.searchsorted(traj.t_grid, t, side="right") - 1, 0, traj.t_grid.size - 2)
+    steady = (traj.speed_constrained[:-1] & traj.speed_constrained[1:])[k]
+    return (float(np.max(np.abs(s.qdd) / robot.acceleration_limits)) - 1.0,
+            float(np.ptp(speed[steady]) / traj.speed_mps))
+
+
+def test_acceleration_and_speed_hold_between_the_knots(solved, robot, waypoints):
+    """Default (``between_knots``): |q̈| ≤ (1 + 1/24) q̈_max on dense samples (the q̈ rows h/6
+    apart, see the bang-bang test) and the tool speed within a 2 % spread where it is imposed
+    (band rows ±0.5 %; an interval without rows straying over 1 % gets them). Bounded at
+    the knots only, this case's q̈ bulges past both."""
+    acceleration_excess, speed_spread = _dense_excess(solved, robot)
+    assert acceleration_excess <= 1 / 24 + 1e-6
+    assert speed_spread <= 0.02
+    knots_only = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=False,
+                                   between_knots=False)
+    acceleration_excess, speed_spread = _dense_excess(knots_only, robot)
+    assert acceleration_excess > 0.1 and speed_spread > 0.02
+    assert knots_only.stats.success
+
+
 def test_torques_are_inverse_dynamics(solved, robot):
     data = robot.new_data()
     for q, qd, qdd, tau in ((solved.q_grid, solved.qd_grid, solved.qdd_grid, solved.tau_grid),
@@ -129,21 +158,30 @@ def test_intervals_per_stage_sequence(robot, waypoints):
     np.testing.assert_allclose(traj.q_grid[traj.waypoint_index], waypoints, atol=1e-8)
 
 
-def test_single_joint_rest_to_rest_is_bang_bang(robot):
+@pytest.mark.parametrize("between_knots", [False, True])
+def test_single_joint_rest_to_rest_is_bang_bang(robot, between_knots):
     """One joint moving d = 0.4 rad with the acceleration bound active: T* = 2 sqrt(d / a).
     The collocated q̈ is continuous and zero at the rest ends, so T_n exceeds T* by a
-    first-order error: measured 3.5 % at n = 10, halving with n."""
+    first-order error, halving with n: measured 3.5 % at n = 10 bounded at the knots only,
+    6.0 % bounded between them too (q̈ can no longer bulge past the bound). At the knots only,
+    the bound is active at a knot; bounded between them too, the dense maximum of the
+    quadratic q̈ (eq. 12) reaches the bound and exceeds it by at most 1/24 (the samples h/6
+    apart)."""
     q0 = np.array([0.0, -1.5, 1.5, -1.5, -1.57, 0.0])
     q1 = q0 + np.array([0.4, 0, 0, 0, 0, 0])
-    t_star = 2.0 * np.sqrt(0.4 / robot.acceleration_limits[0])
+    limit = robot.acceleration_limits[0]
+    t_star = 2.0 * np.sqrt(0.4 / limit)
     err = []
     for n in (10, 20):
         traj = plan_time_optimal(robot, np.array([q0, q1]), intervals_per_stage=n,
-                                 path_tolerance_m=None, jit=False)
+                                 path_tolerance_m=None, jit=False, between_knots=between_knots)
         err.append(traj.duration_s / t_star - 1.0)
-        assert np.max(np.abs(traj.qdd_grid[:, 0])) == pytest.approx(
-            robot.acceleration_limits[0], rel=1e-6)
-    assert 0.0 < err[0] < 0.05
+        dense = np.max(np.abs(traj.sample(traj.dense_times(60)).qdd[:, 0]))
+        if between_knots:
+            assert limit * (1 - 1e-6) <= dense <= limit * (1 + 1 / 24 + 1e-6)
+        else:
+            assert np.max(np.abs(traj.qdd_grid[:, 0])) == pytest.approx(limit, rel=1e-6)
+    assert 0.0 < err[0] < (0.07 if between_knots else 0.05)
     assert 0.4 < err[1] / err[0] < 0.6
 
 

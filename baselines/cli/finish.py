@@ -24,6 +24,7 @@ from pathlib import Path
 from baselines.cli.common import fail, positive_int
 
 PATTERNS = ("raster", "weave")
+SOLVERS = ("pieces", "single")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -58,6 +59,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="collocation intervals per stage (default 6)")
     p.add_argument("--torque-fraction", type=float, default=0.7,
                    help="usable share of the URDF effort limits (default 0.7)")
+    p.add_argument("--solver", default=SOLVERS[0], choices=SOLVERS,
+                   help="pieces (default): the program split at its turns, the pieces planned "
+                        "side by side, one v_d (planners.program_planning; the tool stops in "
+                        "the split turns), falling back to single with a warning where that "
+                        "fails or the program has no turn to split; single: one problem")
+    p.add_argument("--workers", type=positive_int, default=2,
+                   help="pieces planned side by side in processes (default 2)")
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument("--json", type=Path, default=None, help="also write the summary here")
     p.set_defaults(func=run)
@@ -123,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("surface-finish finish: interrupted", file=sys.stderr)
         return 130
-    traj, plan_wall = plan
+    traj, plan_wall, solver, n_pieces = plan
     _write_plan(out, robot, traj, q, args.torque_fraction, write_npz, write_json)
     stage_time = np.diff(traj.t_grid[traj.waypoint_index])
     turn_time = float(stage_time[~stage_on_pass].sum())
@@ -170,6 +178,8 @@ def run(args: argparse.Namespace) -> int:
         "duration_s": float(traj.duration_s),
         "turn_time_s": turn_time,
         "plan_wall_s": plan_wall,
+        "plan_solver": solver,
+        "plan_pieces": n_pieces,
         "run_wall_s": run_wall,
         "total_wall_s": time.perf_counter() - t_start,
         **metrics,
@@ -196,17 +206,35 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _plan(args, robot, q, stage_on_pass):
+    from planners.errors import PlanningError
+    from planners.program_planning import plan_program_in_pieces, split_at_turns
     from planners.trajectory_optimization import nlp_variable_count, plan_time_optimal
 
     n_var = nlp_variable_count(robot.nq, len(q) - 1, args.intervals_per_stage)
+    options = dict(intervals_per_stage=args.intervals_per_stage,
+                   torque_fraction=args.torque_fraction)
+    t0 = time.perf_counter()
+    pieces = split_at_turns(stage_on_pass)
+    if args.solver == "pieces" and pieces.n_pieces >= 2:
+        print(f"[2/4] time-optimal plan in {pieces.n_pieces} pieces (split at the turns): "
+              f"{len(q) - 1} stages x {args.intervals_per_stage} intervals, {n_var} variables "
+              f"in all, {args.workers} at a time ...", file=sys.stderr)
+        try:
+            traj = plan_program_in_pieces(robot, q, stage_on_pass, workers=args.workers,
+                                          pieces=pieces, **options)
+            return traj, time.perf_counter() - t0, "pieces", pieces.n_pieces
+        except PlanningError as exc:
+            print(f"      warning: planning in pieces failed ({exc}); planning the program as "
+                  f"one problem", file=sys.stderr)
+    elif args.solver == "pieces":
+        print("      the program has no turn to split it at: planned as one problem",
+              file=sys.stderr)
     print(f"[2/4] time-optimal plan: {len(q) - 1} stages x {args.intervals_per_stage} "
           f"intervals, {n_var} variables ...", file=sys.stderr)
-    t0 = time.perf_counter()
     progress = {"print_level": 5, "print_frequency_iter": 10} if n_var >= 100_000 else None
-    traj = plan_time_optimal(robot, q, intervals_per_stage=args.intervals_per_stage,
-                             torque_fraction=args.torque_fraction,
-                             constant_speed_stages=stage_on_pass, ipopt_options=progress)
-    return traj, time.perf_counter() - t0
+    traj = plan_time_optimal(robot, q, constant_speed_stages=stage_on_pass,
+                             ipopt_options=progress, **options)
+    return traj, time.perf_counter() - t0, "single", 1
 
 
 def _write_plan(out: Path, robot, traj, q, torque_fraction, write_npz, write_json) -> None:

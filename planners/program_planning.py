@@ -1,0 +1,246 @@
+"""A long finishing program planned in pieces: the time-optimal problem split at its turns.
+
+A raster's passes carry the constant speed v_d; its turns are free (speed ≤ v_d). Split at a
+waypoint inside each turn, with the tool at rest there (q̇ = q̈ = 0, eq. 4 at both ends of
+every piece), the pieces are coupled only through v_d:
+
+1. every piece is planned on its own (``plan_time_optimal``, pieces side by side in worker
+   processes), each with its own largest speed v_c;
+2. v_d = min_c v_c, and the pieces planned faster are planned again with v_d bounded by it
+   (``speed_limit_mps``; minimum time puts v_d on the bound), each from its first solution
+   slowed down to it (``initial_trajectory``), until all agree within ``_SPEED_RTOL``;
+3. the pieces are joined at their shared rest nodes.
+
+Every piece holds the tool to its pieces of the whole program's waypoint curve
+(``tool_curve``), so the joined trajectory satisfies every constraint of the single problem
+over the whole program: it is a feasible point of that problem, with rest imposed at the
+split waypoints. Its v_d is therefore ≤ the single problem's and its T_f ≥ it: the gap is
+the time the tool takes to stop and restart in each split turn, and v_d agrees where no
+piece's speed is limited by its turns (``benchmarks/bench_planner.py --scaling --pieces``
+measures both). The cost is linear in the program's length by construction.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import multiprocessing
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from planners.casadi_dynamics import build_dynamics
+from planners.errors import PlanningError
+from planners.robot import RobotModel
+from planners.trajectory import (
+    OptimalTrajectory,
+    SolverStats,
+    distance_to_curve,
+    waypoint_curve,
+)
+from planners.trajectory_optimization import plan_time_optimal, validate_waypoints
+
+MIN_STAGES_PER_PIECE = 8  # a split is skipped where it would leave a shorter piece
+_SPEED_RTOL = 1e-4  # pieces whose v_d is this much above the slowest one's are planned again
+_MAX_ROUNDS = 3  # rounds of planning the faster pieces again
+
+
+@dataclass(frozen=True)
+class ProgramPieces:
+    """Where a program is split: ``bounds`` (M+1,) waypoint indices, piece m from
+    ``bounds[m]`` to ``bounds[m + 1]`` (shared)."""
+
+    bounds: np.ndarray
+
+    @property
+    def n_pieces(self) -> int:
+        return int(self.bounds.size - 1)
+
+
+def split_at_turns(constant_speed_stages: Sequence[bool] | np.ndarray,
+                   min_stages: int = MIN_STAGES_PER_PIECE) -> ProgramPieces:
+    """Split waypoints: the middle waypoint of each run of free stages (a turn) between two
+    runs of constant-speed stages, where the turn has at least two stages (the split waypoint
+    then lies inside it) and both pieces keep at least ``min_stages`` stages."""
+    flags = np.asarray(constant_speed_stages, dtype=bool)
+    n_stages = flags.size
+    splits = []
+    p = 0
+    while p < n_stages:
+        if flags[p]:
+            p += 1
+            continue
+        end = p
+        while end < n_stages and not flags[end]:
+            end += 1
+        interior = p > 0 and end < n_stages  # a turn between two passes
+        if interior and end - p >= 2:
+            splits.append(p + (end - p) // 2)
+        p = end
+    bounds = [0]
+    for w in splits:
+        if w - bounds[-1] >= min_stages and n_stages - w >= min_stages:
+            bounds.append(w)
+    bounds.append(n_stages)
+    return ProgramPieces(np.asarray(bounds, dtype=int))
+
+
+def plan_program_in_pieces(
+    robot: RobotModel,
+    waypoints_q: np.ndarray,
+    constant_speed_stages: Sequence[bool] | np.ndarray,
+    *,
+    workers: int = 2,
+    pieces: ProgramPieces | None = None,
+    intervals_per_stage: int = 10,
+    **planner_options,
+) -> OptimalTrajectory:
+    """Minimum-time trajectory of a program (waypoints (N+1, nq) [rad], one constant-speed
+    flag per stage) planned piece by piece (module docstring), ``workers`` pieces at a time in
+    processes (1: in this process). ``planner_options`` go to every ``plan_time_optimal``
+    call (not ``constant_speed_stages``, ``speed_limit_mps``, ``initial_trajectory``,
+    ``tool_curve``: set per piece).
+
+    Returns the joined ``OptimalTrajectory``: its stats sum iterations, solves, variables and
+    constraints over the pieces, ``solve_time_s`` is the wall time of all rounds and the
+    status is the worst piece's.
+
+    Raises:
+        PlanningError: bad input, a piece that fails (naming the piece and its status), or
+            a program without a split turn (plan it with ``plan_time_optimal``).
+    """
+    for key in ("constant_speed_stages", "speed_limit_mps", "initial_trajectory", "tool_curve"):
+        if key in planner_options:
+            raise PlanningError(f"plan_program_in_pieces sets {key} per piece; do not pass it")
+    if not isinstance(workers, int) or workers < 1:
+        raise PlanningError(f"workers must be a positive int, got {workers!r}")
+    if not isinstance(intervals_per_stage, (int, np.integer)) or intervals_per_stage < 1:
+        raise PlanningError(f"intervals_per_stage must be a positive int, got "
+                            f"{intervals_per_stage!r}")
+    t_start = time.perf_counter()
+    waypoints = validate_waypoints(robot, waypoints_q)
+    flags = np.asarray(constant_speed_stages)
+    if flags.shape != (len(waypoints) - 1,) or flags.dtype != bool:
+        raise PlanningError(f"constant_speed_stages must be {len(waypoints) - 1} bools (one per "
+                            f"stage), got {np.shape(flags)} of {flags.dtype}")
+    pieces = split_at_turns(flags) if pieces is None else pieces
+    bounds = np.asarray(pieces.bounds, dtype=int)
+    if bounds[0] != 0 or bounds[-1] != len(flags) or np.any(np.diff(bounds) < 1):
+        raise PlanningError(f"pieces.bounds must rise from 0 to {len(flags)}, got {bounds}")
+    if bounds.size < 3:
+        raise PlanningError("the program has no turn to split it at (a turn of two or more "
+                            "free stages between two passes, pieces of at least "
+                            f"{MIN_STAGES_PER_PIECE} stages): plan it with plan_time_optimal")
+    points_tcp = np.array([robot.tcp_pose(q).translation for q in waypoints])
+    curve = waypoint_curve(points_tcp)
+    jobs = [dict(waypoints_q=waypoints[a:b + 1], constant_speed_stages=flags[a:b],
+                 tool_curve=_curve_pieces(curve, a, b), intervals_per_stage=intervals_per_stage,
+                 **planner_options) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+    with _pool(workers, len(jobs)) as pool:
+        final = _run(pool, robot, jobs)
+        all_solves = list(final)
+        for _ in range(_MAX_ROUNDS):  # the faster pieces again, their v_d bounded by the min
+            speed = min(t.speed_mps for t in final)
+            again = [i for i, t in enumerate(final) if t.speed_mps > speed * (1.0 + _SPEED_RTOL)]
+            if not again:
+                break
+            limited = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed,
+                                          "initial_trajectory": final[i]} for i in again])
+            all_solves += limited
+            for i, t in zip(again, limited, strict=True):
+                final[i] = t
+        else:
+            raise PlanningError(f"the pieces' speeds did not settle in {_MAX_ROUNDS} rounds: "
+                                f"{[round(t.speed_mps, 6) for t in final]} m/s")
+    return _join(robot, final, all_solves, curve, time.perf_counter() - t_start)
+
+
+def _curve_pieces(curve: CubicSpline, a: int, b: int) -> CubicSpline:
+    """The pieces a … b−1 of ``curve`` (stages a … b−1 of the program)."""
+    return CubicSpline.construct_fast(curve.c[:, a:b].copy(), curve.x[a:b + 1].copy(),
+                                      extrapolate=True)
+
+
+def _plan_piece(robot: RobotModel, job: dict) -> OptimalTrajectory:
+    return plan_time_optimal(robot, **job)
+
+
+@contextlib.contextmanager
+def _pool(workers: int, n_jobs: int):
+    """Worker processes for the pieces (``None``: plan them in this process). Spawned, not
+    forked (CasADi's and MUMPS's state); a script that calls this needs the
+    ``if __name__ == "__main__":`` guard, as any spawning one."""
+    if workers == 1 or n_jobs == 1:
+        yield None
+        return
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(min(workers, n_jobs),
+                                                mp_context=context) as pool:
+        yield pool
+
+
+def _run(pool, robot: RobotModel, jobs: list[dict]) -> list[OptimalTrajectory]:
+    if pool is None:
+        return [_piece_or_error(i, lambda job=job: _plan_piece(robot, job))
+                for i, job in enumerate(jobs)]
+    futures = [pool.submit(_plan_piece, robot, job) for job in jobs]
+    return [_piece_or_error(i, f.result) for i, f in enumerate(futures)]
+
+
+def _piece_or_error(index: int, result) -> OptimalTrajectory:
+    try:
+        return result()
+    except PlanningError as exc:
+        raise PlanningError(f"piece {index} of the program: {exc}") from exc
+    except concurrent.futures.process.BrokenProcessPool as exc:
+        raise PlanningError(f"piece {index} of the program: its worker process died ({exc})"
+                            ) from exc
+
+
+def _join(robot: RobotModel, pieces: list[OptimalTrajectory],
+          all_solves: list[OptimalTrajectory], curve: CubicSpline,
+          solve_wall: float) -> OptimalTrajectory:
+    """One trajectory from pieces that meet at rest nodes (the shared node kept once)."""
+    offsets = np.concatenate([[0.0], np.cumsum([p.duration_s for p in pieces])])
+    grid_offsets = np.concatenate([[0], np.cumsum([p.t_grid.size - 1 for p in pieces])])
+
+    def grid(name):  # per-node arrays: the first node of every later piece is dropped
+        return np.concatenate([getattr(p, name)[(1 if i else 0):]
+                               for i, p in enumerate(pieces)])
+
+    def mid(name):
+        return np.concatenate([getattr(p, name) for p in pieces])
+
+    t_grid = np.concatenate([(p.t_grid + offsets[i])[(1 if i else 0):]
+                             for i, p in enumerate(pieces)])
+    waypoint_index = np.concatenate([(p.waypoint_index + grid_offsets[i])[(1 if i else 0):]
+                                     for i, p in enumerate(pieces)])
+    constrained = grid("speed_constrained")
+    statuses = [p.stats.status for p in all_solves]
+    worst = next((s for s in statuses if s != "Solve_Succeeded"), statuses[0])
+    stats = SolverStats(
+        status=worst, success=all(p.stats.success for p in all_solves),
+        iterations=sum(p.stats.iterations for p in all_solves), solve_time_s=solve_wall,
+        build_time_s=sum(p.stats.build_time_s for p in all_solves),
+        n_variables=sum(p.stats.n_variables for p in pieces),
+        n_constraints=sum(p.stats.n_constraints for p in pieces),
+        solves=sum(p.stats.solves for p in all_solves))
+    joined = OptimalTrajectory(
+        speed_mps=float(min(p.speed_mps for p in pieces)),
+        stage_dt_s=mid("stage_dt_s"), intervals_per_stage=mid("intervals_per_stage"),
+        t_grid=t_grid, q_grid=grid("q_grid"), qd_grid=grid("qd_grid"),
+        qdd_grid=grid("qdd_grid"), tau_grid=grid("tau_grid"), q_mid=mid("q_mid"),
+        qd_mid=mid("qd_mid"), qdd_mid=mid("qdd_mid"), tau_mid=mid("tau_mid"),
+        waypoint_index=waypoint_index, speed_constrained=constrained,
+        tcp_speed_grid_mps=grid("tcp_speed_grid_mps"), max_path_deviation_m=np.nan,
+        stats=stats,
+        max_path_curvature_per_m=float(max(p.max_path_curvature_per_m for p in pieces)))
+    dyn = build_dynamics(robot.model, robot.tcp_frame_id)
+    q_dense = joined.sample(joined.dense_times(10)).q
+    p_dense = np.asarray(dyn.tcp.map(q_dense.shape[0])(q_dense.T, np.zeros_like(q_dense.T))[0]).T
+    deviation = float(np.max(distance_to_curve(curve, p_dense)))
+    return replace(joined, max_path_deviation_m=deviation)

@@ -1,0 +1,155 @@
+"""A program planned in pieces (``planners.program_planning``) against the single problem.
+
+The joined trajectory must be a feasible point of the single problem over the whole program
+(every waypoint passed, one v_d on every pass stage, the whole program's waypoint curve and
+eq. 7 held, the limits), with the tool at rest at the split waypoints. Tolerances: IPOPT's
+1e-8 on scaled constraints; the pieces agree on v_d within ``_SPEED_RTOL``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from planners.cartesian_path import piece_arc_lengths
+from planners.errors import PlanningError
+from planners.parts import default_workpiece
+from planners.program_planning import (
+    _SPEED_RTOL,
+    ProgramPieces,
+    plan_program_in_pieces,
+    split_at_turns,
+)
+from planners.programs import RasterPattern, raster_waypoints
+from planners.robot import load_robot
+from planners.trajectory import waypoint_curve
+from planners.trajectory_optimization import plan_time_optimal
+
+N_INTERVALS = 4
+
+
+def test_split_at_the_middle_of_each_turn_between_passes():
+    flags = np.array([1] * 10 + [0] * 4 + [1] * 10 + [0] * 3 + [1] * 10 + [0] * 2, dtype=bool)
+    pieces = split_at_turns(flags, min_stages=5)
+    # turns at stages 10..13 (split at waypoint 12) and 24..26 (waypoint 25); the trailing
+    # free run is no turn between passes
+    np.testing.assert_array_equal(pieces.bounds, [0, 12, 25, 39])
+    assert pieces.n_pieces == 3
+    # a piece shorter than min_stages is not split off
+    np.testing.assert_array_equal(split_at_turns(flags, min_stages=14).bounds, [0, 25, 39])
+    # a one-stage turn has no waypoint inside it
+    single = np.array([1] * 10 + [0] + [1] * 10, dtype=bool)
+    np.testing.assert_array_equal(split_at_turns(single, min_stages=2).bounds, [0, 21])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("ur10")
+
+
+@pytest.fixture(scope="module")
+def program(robot):
+    """Two passes of 10 stages across the blade's narrowest region, one turn of 4 stages."""
+    pattern = RasterPattern(step_over_m=0.008, margin_m=0.1155, waypoint_spacing_m=0.05,
+                            direction_rad=0.5 * np.pi, turn_waypoints=3)
+    return raster_waypoints(robot, default_workpiece("ur10", "blade"), pattern)
+
+
+@pytest.fixture(scope="module")
+def planned(robot, program):
+    flags = program.raster.stage_on_pass()
+    pieces = split_at_turns(flags, min_stages=4)
+    assert pieces.n_pieces == 2
+    joined = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
+                                    intervals_per_stage=N_INTERVALS, between_knots=False)
+    single = plan_time_optimal(robot, program.q, intervals_per_stage=N_INTERVALS,
+                               constant_speed_stages=flags, between_knots=False)
+    return joined, single, pieces, flags
+
+
+def test_pieces_join_into_a_feasible_point_of_the_single_problem(robot, program, planned):
+    joined, _, pieces, flags = planned
+    assert joined.stats.success and joined.stats.solves >= 2
+    # every waypoint at its grid node, rest at both ends and at the split waypoint
+    np.testing.assert_allclose(joined.q_grid[joined.waypoint_index], program.q, atol=1e-8)
+    for w in pieces.bounds:
+        node = joined.waypoint_index[w]
+        np.testing.assert_allclose(joined.qd_grid[node], 0.0, atol=1e-10)
+        np.testing.assert_allclose(joined.qdd_grid[node], 0.0, atol=1e-10)
+    assert np.all(np.diff(joined.t_grid) > 0)
+    # one v_d on every pass stage (end stages ramp), ≤ v_d elsewhere: an independent
+    # Pinocchio tool speed at the grid points
+    data = robot.new_data()
+    speed = np.array([np.linalg.norm(robot.tcp_jacobian_world(q, data)[:3] @ qd)
+                      for q, qd in zip(joined.q_grid, joined.qd_grid, strict=True)])
+    on = joined.speed_constrained
+    assert on.sum() > 0
+    np.testing.assert_allclose(speed[on], joined.speed_mps, rtol=_SPEED_RTOL + 1e-6)
+    assert speed.max() <= joined.speed_mps * (1 + _SPEED_RTOL + 1e-6)
+    # eq. 7 against the whole program's waypoint curve: l_p = v_d n_p Δt_p on pass stages
+    curve = waypoint_curve(np.array([robot.tcp_pose(q).translation for q in program.q]))
+    lengths = piece_arc_lengths(curve)
+    steady = np.flatnonzero(flags)[1:-1]
+    np.testing.assert_allclose(joined.speed_mps * N_INTERVALS * joined.stage_dt_s[steady],
+                               lengths[steady], rtol=_SPEED_RTOL + 1e-6)
+    # the path tolerance (1 mm at grid points and midpoints) against that curve, and the limits
+    from planners.trajectory import distance_to_curve
+
+    tcp = np.array([robot.tcp_pose(q).translation
+                    for q in np.vstack([joined.q_grid, joined.q_mid])])
+    assert distance_to_curve(curve, tcp).max() <= 1e-3 * (1 + 1e-6)
+    tau = np.array([pin.rnea(robot.model, data, *x)
+                    for x in zip(joined.q_grid, joined.qd_grid, joined.qdd_grid, strict=True)])
+    assert np.all(np.abs(tau) <= 0.7 * robot.effort_limits * (1 + 1e-7))
+    assert np.all(np.abs(joined.qdd_grid) <= robot.acceleration_limits * (1 + 1e-8))
+
+
+def test_pieces_against_the_single_problem(planned):
+    """The single problem's IPOPT solution is a local optimum: on this program the joined
+    pieces reach a higher v_d (measured: 0.2756 against 0.2270 m/s). What must hold: both
+    pass the same waypoints, and the pieces' stop at the split costs turn time only."""
+    joined, single, pieces, flags = planned
+    assert single.stats.success
+    np.testing.assert_allclose(joined.q_grid[joined.waypoint_index],
+                               single.q_grid[single.waypoint_index], atol=1e-8)
+    assert joined.speed_mps >= 0.95 * single.speed_mps
+    pass_time = np.diff(joined.t_grid[joined.waypoint_index])[flags[1:-1].nonzero()[0] + 1]
+    single_pass_time = np.diff(single.t_grid[single.waypoint_index])[
+        flags[1:-1].nonzero()[0] + 1]
+    # eq. 7: on the pass stages time is length over speed, in both
+    np.testing.assert_allclose(pass_time * joined.speed_mps, single_pass_time
+                               * single.speed_mps, rtol=1e-5)
+
+
+def test_speed_limit_bounds_v_d_and_the_start_is_a_slowed_solution(robot, program, planned):
+    joined, single, _, flags = planned
+    limit = 0.8 * single.speed_mps
+    slowed = plan_time_optimal(robot, program.q, intervals_per_stage=N_INTERVALS,
+                               constant_speed_stages=flags, between_knots=False,
+                               speed_limit_mps=limit, initial_trajectory=single)
+    assert slowed.stats.success
+    assert slowed.speed_mps == pytest.approx(limit, rel=1e-6)
+    assert slowed.duration_s > single.duration_s
+    # from the slowed solution IPOPT has little left to do
+    assert slowed.stats.iterations < single.stats.iterations
+
+
+def test_bad_program_input_is_named(robot, program):
+    flags = program.raster.stage_on_pass()
+    with pytest.raises(PlanningError, match="sets speed_limit_mps per piece"):
+        plan_program_in_pieces(robot, program.q, flags, speed_limit_mps=0.1)
+    with pytest.raises(PlanningError, match="no turn to split"):
+        plan_program_in_pieces(robot, program.q, np.ones(len(flags), dtype=bool))
+    with pytest.raises(PlanningError, match="must be 24 bools"):
+        plan_program_in_pieces(robot, program.q, flags[:-1])
+    with pytest.raises(PlanningError, match="bounds must rise"):
+        plan_program_in_pieces(robot, program.q, flags, pieces=ProgramPieces(np.array([0, 30])))
+    with pytest.raises(PlanningError, match="workers"):
+        plan_program_in_pieces(robot, program.q, flags, workers=0)
+    with pytest.raises(PlanningError, match="tool_curve misses"):
+        curve = waypoint_curve(np.array([robot.tcp_pose(q).translation for q in program.q])
+                               + 0.01)
+        plan_time_optimal(robot, program.q, tool_curve=curve)
+    with pytest.raises(PlanningError, match="initial_trajectory must be"):
+        plan_time_optimal(robot, program.q, initial_trajectory="not a trajectory")
