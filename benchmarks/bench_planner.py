@@ -16,7 +16,7 @@ blade and 7 on the UR5's:
    and acceleration excess over the limits, spread of the tool speed where it is imposed, the
    waypoint error and the deviation from the waypoint curve.
 
-    python benchmarks/bench_planner.py [--json results.json] [--quick]
+    python benchmarks/bench_planner.py [--json results.json] [--quick] [--knots-only]
 
 With ``--scaling`` instead: the scaling table, the UR10 blade weave at each count of ``--sizes``
 (default 7,44,100,200,400; e.g. ``--sizes 7,44,100`` for a run of a few minutes), each with a
@@ -202,11 +202,12 @@ def verify(robot: RobotModel, traj: OptimalTrajectory, waypoints: np.ndarray) ->
 
 
 def run_case(case: str, robot: RobotModel, waypoints: np.ndarray, cache: str,
-             cache_dir: str, peer: tuple[float, float, float, float]) -> BenchRow:
+             cache_dir: str, peer: tuple[float, float, float, float],
+             between_knots: bool = True) -> BenchRow:
     """Plan once (``cache``: cold or warm in ``cache_dir``); ``peer``: ``peer_speed``'s result."""
     t0 = time.perf_counter()
     traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
-                             jit_cache=cache_dir)
+                             jit_cache=cache_dir, between_knots=between_knots)
     total = time.perf_counter() - t0
     v_peer, v_int, v_in, v_out = peer
     st = traj.stats
@@ -362,6 +363,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", action="store_true",
                         help="scaling table: each size also with MUMPS's automatic ordering "
                              "(the planner's former default) beside it")
+    parser.add_argument("--knots-only", action="store_true",
+                        help="plan with q̈ and the tool speed bounded at the knots only (the "
+                             "paper's eq. 10; between_knots=False)")
     parser.add_argument("--programs", action="store_true",
                         help="the program table (raster programs on the UR10 blade at each of "
                              "--margins, in pieces and as one problem) instead")
@@ -387,9 +391,7 @@ def main(argv: list[str] | None = None) -> int:
               "(bounds between knots); times [s] wall on this machine, v_d [m/s]; turns: time "
               "in the turns [s]; qdd_x: max |q̈|/limit - 1 and spread: (max-min)/v_d of the tool "
               "speed on the constant-speed intervals, dense samples")
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump([asdict(r) for r in rows], fh, indent=2)
+        _write_rows(args.json, rows)
         return 0
     if args.scaling:
         print(f"{'N+1':>5s} {'order':5s} {'vars':>7s} {'iter':>5s} {'build':>7s} "
@@ -398,9 +400,7 @@ def main(argv: list[str] | None = None) -> int:
         print("UR10 blade weave, IPOPT + MUMPS (order: its fill-reducing ordering, amf the "
               "planner's, auto MUMPS's own choice), warm derivative cache; times [s] wall, "
               "v_d [m/s]")
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump([asdict(r) for r in rows], fh, indent=2)
+        _write_rows(args.json, rows)
         return 0
     cases = []
     if not args.quick:
@@ -414,7 +414,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as cache_dir:
         for case in cases:
             peer = peer_speed(*case[1:])  # the fixed spline's: the same for both runs
-            rows += [run_case(*case, cache, cache_dir, peer) for cache in ("cold", "warm")]
+            rows += [run_case(*case, cache, cache_dir, peer, not args.knots_only)
+                     for cache in ("cold", "warm")]
     header = (f"{'case':16s} {'cache':5s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} "
               f"{'solve':>6s} {'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} "
               f"{'tau_x':>7s} {'spread':>8s} {'wp_err':>8s} {'dev':>8s}")
@@ -433,10 +434,15 @@ def main(argv: list[str] | None = None) -> int:
               f"{r.peer_ramp_in_mps:.4f}, ramp-out {r.peer_ramp_out_mps:.4f} m/s; grid speed "
               f"spread {r.speed_spread_grid:.1e}; q̇ excess {r.velocity_excess_dense:.3f}, "
               f"q̈ excess {r.acceleration_excess_dense:.3f}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump([asdict(r) for r in rows], fh, indent=2)
+    _write_rows(args.json, rows)
     return 0
+
+
+def _write_rows(file: str | None, rows: list) -> None:
+    """The table's rows as JSON, if a file was asked for."""
+    if file:
+        with open(file, "w") as fh:
+            json.dump([asdict(r) for r in rows], fh, indent=2)
 
 
 def _sizes(text: str) -> list[int]:
@@ -449,10 +455,6 @@ def _sizes(text: str) -> list[int]:
     return sizes
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
-
-
 def _margins(text: str) -> list[float]:
     try:
         margins = [float(x) for x in text.split(",") if x.strip()]
@@ -462,3 +464,8 @@ def _margins(text: str) -> list[float]:
     if not margins or min(margins) <= 0.0:
         raise argparse.ArgumentTypeError(f"--margins: positive margins [m], got {text!r}")
     return margins
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+

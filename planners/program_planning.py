@@ -14,10 +14,12 @@ every piece), the pieces are coupled only through v_d:
 Every piece holds the tool to its pieces of the whole program's waypoint curve
 (``tool_curve``), so the joined trajectory satisfies every constraint of the single problem
 over the whole program: it is a feasible point of that problem, with rest imposed at the
-split waypoints. Its v_d is therefore ≤ the single problem's and its T_f ≥ it: the gap is
-the time the tool takes to stop and restart in each split turn, and v_d agrees where no
-piece's speed is limited by its turns (``benchmarks/bench_planner.py --scaling --pieces``
-measures both). The cost is linear in the program's length by construction.
+split waypoints (the pieces agree on v_d within ``_SPEED_RTOL``). Its v_d is therefore at most
+the single problem's global optimum and its T_f at least that, by the time the tool takes to
+stop and restart in each split turn. IPOPT finds local optima of this nonconvex problem, and
+on the blade rasters measured the pieces' v_d is the higher one
+(``benchmarks/bench_planner.py --programs``; ``tests/test_program_planning.py``: 0.2756
+against 0.2270 m/s). The cost is linear in the program's length by construction.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -96,11 +98,13 @@ def plan_program_in_pieces(
     workers: int = 2,
     pieces: ProgramPieces | None = None,
     intervals_per_stage: int = 10,
+    progress: Callable[[str], None] | None = None,
     **planner_options,
 ) -> OptimalTrajectory:
     """Minimum-time trajectory of a program (waypoints (N+1, nq) [rad], one constant-speed
     flag per stage) planned piece by piece (module docstring), ``workers`` pieces at a time in
-    processes (1: in this process). ``planner_options`` go to every ``plan_time_optimal``
+    processes (1: in this process); ``progress`` receives a line per planned piece.
+    ``planner_options`` go to every ``plan_time_optimal``
     call (not ``constant_speed_stages``, ``speed_limit_mps``, ``initial_trajectory``,
     ``tool_curve``: set per piece).
 
@@ -141,7 +145,7 @@ def plan_program_in_pieces(
                  **planner_options) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
     with _pool(workers, len(jobs)) as pool:
-        final = _run(pool, robot, jobs)
+        final = _run(pool, robot, jobs, list(range(len(jobs))), progress, "free")
         all_solves = list(final)
         for _ in range(_MAX_ROUNDS):  # the faster pieces again, their v_d bounded by the min
             speed = min(t.speed_mps for t in final)
@@ -149,7 +153,8 @@ def plan_program_in_pieces(
             if not again:
                 break
             limited = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed,
-                                          "initial_trajectory": final[i]} for i in again])
+                                          "initial_trajectory": final[i]} for i in again],
+                           again, progress, f"v_d <= {speed:.4f} m/s")
             all_solves += limited
             for i, t in zip(again, limited, strict=True):
                 final[i] = t
@@ -183,12 +188,32 @@ def _pool(workers: int, n_jobs: int):
         yield pool
 
 
-def _run(pool, robot: RobotModel, jobs: list[dict]) -> list[OptimalTrajectory]:
+def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
+         progress: Callable[[str], None] | None, label: str) -> list[OptimalTrajectory]:
+    """Plan ``jobs`` (pieces ``names``), in ``pool`` if there is one; results in job order."""
+    results: list[OptimalTrajectory | None] = [None] * len(jobs)
+
+    def done(i: int, trajectory: OptimalTrajectory) -> None:
+        results[i] = trajectory
+        if progress is not None:
+            finished = sum(r is not None for r in results)
+            progress(f"piece {names[i]} ({label}): v_d {trajectory.speed_mps:.4f} m/s, "
+                     f"{trajectory.stats.iterations} iterations [{finished}/{len(jobs)}]")
+
     if pool is None:
-        return [_piece_or_error(i, lambda job=job: _plan_piece(robot, job))
-                for i, job in enumerate(jobs)]
-    futures = [pool.submit(_plan_piece, robot, job) for job in jobs]
-    return [_piece_or_error(i, f.result) for i, f in enumerate(futures)]
+        for i, job in enumerate(jobs):
+            done(i, _piece_or_error(names[i], lambda job=job: _plan_piece(robot, job)))
+        return results
+    futures = {pool.submit(_plan_piece, robot, job): i for i, job in enumerate(jobs)}
+    try:
+        for future in concurrent.futures.as_completed(futures):
+            i = futures[future]
+            done(i, _piece_or_error(names[i], future.result))
+    except BaseException:
+        for future in futures:  # a failed piece ends the plan: drop the queued ones
+            future.cancel()
+        raise
+    return results
 
 
 def _piece_or_error(index: int, result) -> OptimalTrajectory:

@@ -146,14 +146,17 @@ def hermite_simpson_sample(
     h = (t_grid[k + 1] - t_grid[k])[:, None]
     tau = (t - t_grid[k])[:, None]
 
-    def cubic(x0, f0, fm, f1):
-        c2 = 0.5 * (-3.0 * f0 + 4.0 * fm - f1) / h
-        c3 = (2.0 * f0 - 4.0 * fm + 2.0 * f1) / (3.0 * h**2)
-        return x0 + f0 * tau + c2 * tau**2 + c3 * tau**3, f0 + 2.0 * c2 * tau + 3.0 * c3 * tau**2
-
-    q, _ = cubic(q_grid[k], qd_grid[k], qd_mid[k], qd_grid[k + 1])
-    qd, qdd = cubic(qd_grid[k], qdd_grid[k], qdd_mid[k], qdd_grid[k + 1])
+    q, _ = hermite_simpson_cubic(q_grid[k], qd_grid[k], qd_mid[k], qd_grid[k + 1], h, tau)
+    qd, qdd = hermite_simpson_cubic(qd_grid[k], qdd_grid[k], qdd_mid[k], qdd_grid[k + 1], h, tau)
     return TrajectorySample(t, q, qd, qdd)
+
+
+def hermite_simpson_cubic(x0, f0, fm, f1, h, tau):
+    """Eq. 12 inside an interval of length ``h`` at ``tau`` ∈ [0, h]: X(τ) and Ẋ(τ) from X_k =
+    ``x0`` and F_k, F_{k+½}, F_{k+1}. Arithmetic only: NumPy arrays or CasADi expressions."""
+    c2 = 0.5 * (-3.0 * f0 + 4.0 * fm - f1) / h
+    c3 = (2.0 * f0 - 4.0 * fm + 2.0 * f1) / (3.0 * h**2)
+    return x0 + f0 * tau + c2 * tau**2 + c3 * tau**3, f0 + 2.0 * c2 * tau + 3.0 * c3 * tau**2
 
 
 def waypoint_curve(points_world: np.ndarray) -> CubicSpline:

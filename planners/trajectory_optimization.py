@@ -43,8 +43,10 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   Likewise the tool speed, = v_d at the knots, strays between them (2.7 % spread on the UR10
   blade plan, most where a stage or run of constant-speed stages begins or ends); on the
   first and last interval of each stage and the first and last three of each run, it is held
-  within ±0.5 % of v_d at τ = h/6 … 5h/6 (band rows), and an interval elsewhere whose dense
-  speed strays over 1 % gets the rows in a re-solve (lazy, as below): a spread under 2 %.
+  within ±0.5 % of v_d at τ = h/6 … 5h/6 (band rows); where an interval elsewhere strays
+  over 1 % on dense samples, every constant-speed interval gets the rows in one re-solve
+  (lazy, as below; adding only the strays chased new ones over several re-solves on the
+  raster programs): a spread under 2 %.
   The rows cost ~2x the solve time on the UR10 blade (10.7 s against 4.9 s, 54 against 41
   iterations) and 0.06 % of its v_d.
 - **Path curvature (beyond the paper).** κ = ‖v × a‖ / ‖v‖³ of the TCP path (v = J_v q̇,
@@ -105,6 +107,7 @@ from planners.trajectory import (
     OptimalTrajectory,
     SolverStats,
     distance_to_curve,
+    hermite_simpson_cubic,
     waypoint_curve,
 )
 
@@ -408,8 +411,8 @@ def plan_time_optimal(
         kappa = _dense_curvature(dyn, trajectory)  # (K-1,) max over each interval [1/m]
         over = kappa > (1.0 + _CURVATURE_SLACK) * interval_kappa
         torque_over = not with_midpoint_torque and excess.max() > _MIDPOINT_TORQUE_SLACK
-        off_speed = (between_knots & steady
-                     & (_dense_speed_deviation(dyn, trajectory) > _SPEED_BAND_CHECK))
+        off_speed = (steady & (_dense_speed_deviation(dyn, trajectory) > _SPEED_BAND_CHECK)
+                     if between_knots else np.zeros_like(steady))
         if not success or solves >= _MAX_SOLVES or not (
                 torque_over or (over & ~curved).any() or (off_speed & ~banded).any()):
             # done, or only intervals with rows over their bound: the rows hold it at the
@@ -419,7 +422,8 @@ def plan_time_optimal(
         # rows on the intervals over their bound and speed band rows where it strays
         with_midpoint_torque = with_midpoint_torque or torque_over
         curved |= over
-        banded |= off_speed
+        if (off_speed & ~banded).any():  # all of them at once: one re-solve, not a chase
+            banded |= steady
         warm = (x, _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
                 np.asarray(sol["lam_x"]).ravel())
         t_build = time.perf_counter()
@@ -602,7 +606,7 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
             blocks.append(_block(name, fid, [loc, par], speed, var,
                                  np.full((1, 1), 1.0 / v_guess**2), low, 0.0))
 
-    # Speed between knots, on the intervals in ``speed_band``: at τ = h/4, h/2, 3h/4 of eq. 12
+    # Speed between knots, on the intervals in ``speed_band``: at τ = h/6 … 5h/6 of eq. 12
     # (q from q̇, q̇ from q̈) (1 − δ) v_d ≤ ‖J_v q̇‖ ≤ (1 + δ) v_d, δ = _SPEED_BAND, squared
     # and scaled as the rows above.
     if speed_band is not None and speed_band.any():
@@ -611,8 +615,8 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
         h, v_d = _DT_REF_S * loc[3 * nz], loc[3 * nz + 1]
         rows = []
         for f in _SPEED_BAND_SAMPLES:
-            q_f = _hermite_simpson_at(f, h, zk[:n], zk[n:2 * n], zm[n:2 * n], zk1[n:2 * n])
-            qd_f = _hermite_simpson_at(f, h, zk[n:2 * n], zk[2 * n:], zm[2 * n:], zk1[2 * n:])
+            x_f = hermite_simpson_cubic(zk[:2 * n], zk[n:], zm[n:], zk1[n:], h, f * h)[0]
+            q_f, qd_f = ca.vertsplit(x_f, [0, n, 2 * n])  # eq. 12: X = [q; q̇] at τ = f h
             speed_sq = ca.sumsqr(dyn.tcp(q_f, qd_f)[2])
             rows += [(speed_sq - (1.0 + _SPEED_BAND) ** 2 * v_d**2) * par[0],
                      (speed_sq - (1.0 - _SPEED_BAND) ** 2 * v_d**2) * par[0]]
@@ -622,7 +626,7 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
                          np.full((1, int(speed_band.sum())), idx_v)])
         below = np.tile([[-np.inf], [0.0]], (len(_SPEED_BAND_SAMPLES), 1))
         above = np.tile([[0.0], [np.inf]], (len(_SPEED_BAND_SAMPLES), 1))
-        blocks.append(_block("tool speed between knots (eq. 12 at h/4, h/2, 3h/4)",
+        blocks.append(_block("tool speed between knots (eq. 12 at h/6 ... 5h/6)",
                              "speed_between_knots", [loc, par], ca.vertcat(*rows), var,
                              np.full((1, 1), 1.0 / v_guess**2), below, above))
 
@@ -822,12 +826,6 @@ def _dense_curvature(dyn: CasadiDynamics, trajectory: OptimalTrajectory) -> np.n
     kappa = np.where(fast, np.linalg.norm(np.cross(v, a), axis=1)
                      / np.where(fast, speed, 1.0) ** 3, 0.0)
     return kappa.reshape(-1, m).max(axis=1)
-
-
-def _hermite_simpson_at(f: float, h, x0, f0, fm, f1):
-    """Eq. 12 at τ = f h of an interval from X_k = ``x0`` and F_k, F_{k+½}, F_{k+1}."""
-    return x0 + h * (f * f0 + 0.5 * f**2 * (-3.0 * f0 + 4.0 * fm - f1)
-                     + f**3 * (2.0 * f0 - 4.0 * fm + 2.0 * f1) / 3.0)
 
 
 def _block(name: str, fid: str, inputs: list, expr: ca.SX, var_index: np.ndarray,

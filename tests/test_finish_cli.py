@@ -46,6 +46,7 @@ def test_small_raster_on_the_blade_end_to_end(tmp_path):
     for key in SUMMARY_KEYS:
         assert key in summary
     assert summary["n_passes"] >= 3
+    assert summary["plan_solver"] in ("pieces", "single") and summary["plan_pieces"] >= 1
     assert summary["completion_rate"] == 1.0
     assert 0.0 < summary["turn_time_s"] < summary["duration_s"]
     q = np.load(out / "waypoints.npy")

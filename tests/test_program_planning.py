@@ -153,3 +153,19 @@ def test_bad_program_input_is_named(robot, program):
         plan_time_optimal(robot, program.q, tool_curve=curve)
     with pytest.raises(PlanningError, match="initial_trajectory must be"):
         plan_time_optimal(robot, program.q, initial_trajectory="not a trajectory")
+
+
+@pytest.mark.slow
+def test_worker_processes_give_the_same_plan(robot, program, planned):
+    """The pieces planned in two spawned processes: the same IPOPT runs, the same plan."""
+    joined, _, pieces, flags = planned
+    lines = []
+    parallel = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=2,
+                                      intervals_per_stage=N_INTERVALS, between_knots=False,
+                                      progress=lines.append)
+    assert parallel.speed_mps == pytest.approx(joined.speed_mps, rel=1e-12)
+    np.testing.assert_allclose(parallel.q_grid, joined.q_grid, atol=1e-12)
+    assert parallel.stats.iterations == joined.stats.iterations
+    # a progress line per planned piece: every piece once, the faster ones again
+    assert pieces.n_pieces <= len(lines) < 2 * pieces.n_pieces
+    assert all(line.startswith("piece ") and "iterations" in line for line in lines)

@@ -220,8 +220,9 @@ def _plan(args, robot, q, stage_on_pass):
               f"{len(q) - 1} stages x {args.intervals_per_stage} intervals, {n_var} variables "
               f"in all, {args.workers} at a time ...", file=sys.stderr)
         try:
-            traj = plan_program_in_pieces(robot, q, stage_on_pass, workers=args.workers,
-                                          pieces=pieces, **options)
+            traj = plan_program_in_pieces(
+                robot, q, stage_on_pass, workers=args.workers, pieces=pieces,
+                progress=lambda line: print(f"      {line}", file=sys.stderr), **options)
             return traj, time.perf_counter() - t0, "pieces", pieces.n_pieces
         except PlanningError as exc:
             print(f"      warning: planning in pieces failed ({exc}); planning the program as "
