@@ -7,7 +7,7 @@ every piece), the pieces are coupled only through v_d:
 1. every piece is planned on its own (``plan_time_optimal``, pieces side by side in worker
    processes), each with its own largest speed v_c;
 2. v_d = min_c v_c, and the pieces planned faster are planned again with v_d bounded by it
-   (``speed_limit_mps``; minimum time puts v_d on the bound), each from its first solution
+   (``speed_limit_mps``; minimum time puts v_d on the bound), each from its previous solution
    slowed down to it (``initial_trajectory``), until all agree within ``_SPEED_RTOL``;
 3. the pieces are joined at their shared rest nodes.
 
