@@ -46,6 +46,7 @@ from planners.trajectory_optimization import (
     SIGMA_RANGE,
     _foot_parameters,
     _guess_points,
+    _ipopt_options,
     _make_layout,
     _piece_coefficients,
     _single_threaded_blas,
@@ -296,10 +297,7 @@ def solve_fatrop(P, opts_extra=None, expand=True, verbose=False, casadi_opts=Non
     opts.update(casadi_opts or {})
     S = ca.nlpsol("fatrop_solver", "fatrop", nlp, opts)
     t_build = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    sol = S(x0=P.x0, lbx=P.lbx, ubx=P.ubx, lbg=lbg, ubg=ubg)
-    t_solve = time.perf_counter() - t1
-    st = S.stats()
+    sol, st, t_solve = _solve_timed(S, P, lbg, ubg)
     xs = np.asarray(sol["x"]).ravel()
     g = np.asarray(sol["g"]).ravel()
     viol = max(np.max(np.maximum(lbg - g, 0)), np.max(np.maximum(g - ubg, 0)),
@@ -312,16 +310,16 @@ def solve_fatrop(P, opts_extra=None, expand=True, verbose=False, casadi_opts=Non
                 fatrop=st.get("fatrop"), x=xs)
 
 
-def _ipopt_opts(verbose):
-    return {"ipopt.linear_solver": "mumps", "ipopt.mumps_pivot_order": 2,
-            "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-8, "ipopt.max_iter": 1000,
-            "ipopt.mu_strategy": "adaptive", "ipopt.print_level": 5 if verbose else 0,
-            "ipopt.sb": "yes", "print_time": False}
+def _solve_timed(solver, P, lbg, ubg):
+    """One solve from the problem's start point: (solution, stats, wall time [s])."""
+    t0 = time.perf_counter()
+    sol = solver(x0=P.x0, lbx=P.lbx, ubx=P.ubx, lbg=lbg, ubg=ubg)
+    return sol, solver.stats(), time.perf_counter() - t0
 
 
 def solve_ipopt(P, custom=True, expand=False, verbose=False, extra=None, jit=False):
     t0 = time.perf_counter()
-    opts = _ipopt_opts(verbose)
+    opts = _ipopt_options(True, 1e-8, 1000, verbose)  # the planner's IPOPT settings
     opts.update(extra or {})
     if custom:  # the project's block derivatives (nlp_blocks.assemble_nlp), original row order
         B = assemble_nlp(P.nv, P.weights, P.blocks, jit, default_cache_dir() if jit else None)
@@ -332,10 +330,7 @@ def solve_ipopt(P, custom=True, expand=False, verbose=False, extra=None, jit=Fal
         opts["expand"] = expand
     S = ca.nlpsol("ipopt_solver", "ipopt", nlp, opts)
     t_build = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    sol = S(x0=P.x0, lbx=P.lbx, ubx=P.ubx, lbg=lbg, ubg=ubg)
-    t_solve = time.perf_counter() - t1
-    st = S.stats()
+    sol, st, t_solve = _solve_timed(S, P, lbg, ubg)
     xs = np.asarray(sol["x"]).ravel()
     tf = {k: st.get(k) for k in ("t_wall_nlp_jac_g", "t_wall_nlp_hess_l", "t_wall_nlp_g",
                                  "t_wall_nlp_f", "t_wall_nlp_grad_f", "t_wall_total")}

@@ -408,10 +408,12 @@ def plan_time_optimal(
                             layout.n_variables, int(nlp.lbg.size), solves)
         trajectory = _unpack(dyn, layout, x, constrained, curve, stats)
         excess = np.abs(trajectory.tau_mid) / tau_max - 1.0
-        kappa = _dense_curvature(dyn, trajectory)  # (K-1,) max over each interval [1/m]
+        v_dense, a_dense = _dense_tool_motion(dyn, trajectory)
+        kappa = _dense_curvature(v_dense, a_dense, trajectory.speed_mps)  # (K-1,) [1/m]
         over = kappa > (1.0 + _CURVATURE_SLACK) * interval_kappa
         torque_over = not with_midpoint_torque and excess.max() > _MIDPOINT_TORQUE_SLACK
-        off_speed = (steady & (_dense_speed_deviation(dyn, trajectory) > _SPEED_BAND_CHECK)
+        off_speed = (steady & (_dense_speed_deviation(v_dense, trajectory.speed_mps)
+                               > _SPEED_BAND_CHECK)
                      if between_knots else np.zeros_like(steady))
         if not success or solves >= _MAX_SOLVES or not (
                 torque_over or (over & ~curved).any() or (off_speed & ~banded).any()):
@@ -792,15 +794,21 @@ def _stage_edges(layout: _Layout) -> np.ndarray:
     return edges
 
 
-def _dense_speed_deviation(dyn: CasadiDynamics, trajectory: OptimalTrajectory) -> np.ndarray:
-    """Largest |‖J_v q̇‖ / v_d − 1| on ``_CURVATURE_SAMPLES`` samples of eq. 12 in each
-    interval (K-1,)."""
-    m = _CURVATURE_SAMPLES
-    t = trajectory.dense_times(m)[:-1]
+def _dense_tool_motion(dyn: CasadiDynamics,
+                       trajectory: OptimalTrajectory) -> tuple[np.ndarray, np.ndarray]:
+    """TCP velocity and acceleration [m/s, m/s²] (K-1) m × 3 on ``_CURVATURE_SAMPLES`` = m
+    samples of eq. 12 in each interval (interval k: rows k m … k m + m - 1)."""
+    t = trajectory.dense_times(_CURVATURE_SAMPLES)[:-1]
     sample = trajectory.sample(t)
-    v = np.asarray(dyn.tcp.map(t.size)(sample.q.T, sample.qd.T)[2])
-    deviation = np.abs(np.linalg.norm(v, axis=0) / trajectory.speed_mps - 1.0)
-    return deviation.reshape(-1, m).max(axis=1)
+    v = np.asarray(dyn.tcp.map(t.size)(sample.q.T, sample.qd.T)[2]).T
+    a = np.asarray(dyn.tcp_acceleration.map(t.size)(sample.q.T, sample.qd.T, sample.qdd.T)).T
+    return v, a
+
+
+def _dense_speed_deviation(v: np.ndarray, speed_mps: float) -> np.ndarray:
+    """Largest |‖v‖ / v_d − 1| in each interval (K-1,) of ``_dense_tool_motion``'s ``v``."""
+    deviation = np.abs(np.linalg.norm(v, axis=1) / speed_mps - 1.0)
+    return deviation.reshape(-1, _CURVATURE_SAMPLES).max(axis=1)
 
 
 def _max_curvature(curve: CubicSpline, a: float, b: float, samples: int = 64) -> float:
@@ -811,21 +819,15 @@ def _max_curvature(curve: CubicSpline, a: float, b: float, samples: int = 64) ->
                         / np.linalg.norm(d1, axis=1) ** 3))
 
 
-def _dense_curvature(dyn: CasadiDynamics, trajectory: OptimalTrajectory) -> np.ndarray:
-    """Largest TCP path curvature ‖v × a‖ / ‖v‖³ [1/m] on ``_CURVATURE_SAMPLES`` samples of
-    eq. 12 in each interval, skipping samples slower than ``_CURVATURE_MIN_SPEED`` × v_d
-    (next to the rest ends the path direction is not defined); 0 where all are skipped."""
-    m = _CURVATURE_SAMPLES
-    t = trajectory.dense_times(m)[:-1]  # (K-1) m samples, interval k: rows k m … k m + m - 1
-    sample = trajectory.sample(t)
-    count = t.size
-    v = np.asarray(dyn.tcp.map(count)(sample.q.T, sample.qd.T)[2]).T
-    a = np.asarray(dyn.tcp_acceleration.map(count)(sample.q.T, sample.qd.T, sample.qdd.T)).T
+def _dense_curvature(v: np.ndarray, a: np.ndarray, speed_mps: float) -> np.ndarray:
+    """Largest TCP path curvature ‖v × a‖ / ‖v‖³ [1/m] in each interval (K-1,) of
+    ``_dense_tool_motion``'s samples, skipping samples slower than ``_CURVATURE_MIN_SPEED`` ×
+    v_d (next to the rest ends the path direction is not defined); 0 where all are skipped."""
     speed = np.linalg.norm(v, axis=1)
-    fast = speed >= _CURVATURE_MIN_SPEED * trajectory.speed_mps
+    fast = speed >= _CURVATURE_MIN_SPEED * speed_mps
     kappa = np.where(fast, np.linalg.norm(np.cross(v, a), axis=1)
                      / np.where(fast, speed, 1.0) ** 3, 0.0)
-    return kappa.reshape(-1, m).max(axis=1)
+    return kappa.reshape(-1, _CURVATURE_SAMPLES).max(axis=1)
 
 
 def _block(name: str, fid: str, inputs: list, expr: ca.SX, var_index: np.ndarray,
