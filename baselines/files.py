@@ -89,11 +89,20 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+        _as_if_opened(tmp)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _as_if_opened(tmp: str) -> None:
+    """Give a ``mkstemp`` file (0600) the permissions ``open(path, "w")`` would have given
+    it: 0666 less the process's umask (read with the only API there is, set-and-restore)."""
+    umask = os.umask(0o022)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
@@ -136,6 +145,7 @@ def write_with(path: str | Path, writer: Callable[[Path], Any]) -> Path:
     os.close(fd)
     try:
         writer(Path(tmp))
+        _as_if_opened(tmp)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):

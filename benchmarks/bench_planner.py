@@ -25,7 +25,8 @@ status, build, solve, total, solve per waypoint and v_d; ``--reference``: each s
 MUMPS's automatic ordering (the former default) beside it; ``--max-solve-s`` skips the sizes
 after the first whose solve exceeded it.
 
-    python benchmarks/bench_planner.py --scaling [--sizes 7,44,100,200,400] [--reference]
+    python benchmarks/bench_planner.py --scaling [--sizes 7,44,100,200,400] [--reference] \
+        [--knots-only]
 
 With ``--programs`` instead: raster programs on the UR10 blade at each of ``--margins`` (128 to
 765 waypoints), each planned in pieces (``planners.program_planning``, ``--workers`` side by
@@ -233,9 +234,10 @@ class ScalingRow:
 
 
 def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
-                  reference: bool = False) -> list[ScalingRow]:
+                  reference: bool = False, between_knots: bool = True) -> list[ScalingRow]:
     """The UR10 blade weave at each count in ``sizes`` (warm cache), smallest first; with
-    ``reference`` each also with MUMPS's automatic ordering (the planner's former default)."""
+    ``reference`` each also with MUMPS's automatic ordering (the planner's former default);
+    ``between_knots=False``: q̈ and the tool speed bounded at the knots only."""
     from planners.programs import weave_waypoints
 
     robot = load_robot("ur10")
@@ -252,7 +254,7 @@ def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
                 t0 = time.perf_counter()
                 traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
                                          jit=True, jit_cache=cache_dir, ipopt_options=options,
-                                         require_success=False)
+                                         between_knots=between_knots, require_success=False)
                 total = time.perf_counter() - t0
                 st = traj.stats
                 rows.append(r := ScalingRow(
@@ -396,10 +398,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.scaling:
         print(f"{'N+1':>5s} {'order':5s} {'vars':>7s} {'iter':>5s} {'build':>7s} "
               f"{'solve':>8s} {'total':>8s} {'solve/wp':>8s} {'v_d':>8s} {'T':>8s}  status")
-        rows = scaling_table(args.sizes, args.max_solve_s, args.reference)
+        rows = scaling_table(args.sizes, args.max_solve_s, args.reference,
+                             not args.knots_only)
         print("UR10 blade weave, IPOPT + MUMPS (order: its fill-reducing ordering, amf the "
-              "planner's, auto MUMPS's own choice), warm derivative cache; times [s] wall, "
-              "v_d [m/s]")
+              "planner's, auto MUMPS's own choice), warm derivative cache, "
+              f"{'knots only' if args.knots_only else 'bounds between knots'}; times [s] "
+              "wall, v_d [m/s]")
         _write_rows(args.json, rows)
         return 0
     cases = []

@@ -1,6 +1,7 @@
 """Output files: atomic replacement, paths checked up front, strict JSON, file descriptions."""
 
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from baselines.files import (
     write_json,
     write_npy,
     write_npz,
+    write_with,
 )
 
 
@@ -48,6 +50,25 @@ def test_names_are_written_exactly_as_given(tmp_path):
     write_npy(tmp_path / "wp_noext", np.ones(3))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan_noext", "wp_noext"]
     assert np.load(tmp_path / "plan_noext")["a"].sum() == 3.0
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_written_files_have_the_permissions_open_gives(tmp_path, umask):
+    """The temporary file behind an atomic write is created 0600; the result must carry the
+    mode a plain ``open`` gives under the user's umask (others could not read a plan made
+    for them otherwise)."""
+    old = os.umask(umask)
+    try:
+        with open(tmp_path / "plain", "w"):
+            pass
+        write_npy(tmp_path / "a.npy", np.ones(2))
+        write_with(tmp_path / "b.txt", lambda p: p.write_text("x"))
+    finally:
+        os.umask(old)
+    expected = (tmp_path / "plain").stat().st_mode & 0o777
+    assert expected == 0o666 & ~umask
+    for name in ("a.npy", "b.txt"):
+        assert (tmp_path / name).stat().st_mode & 0o777 == expected
 
 
 @pytest.mark.parametrize("name, suffixes, message", [

@@ -13,6 +13,8 @@ from planners.programs import (
     raster_path,
     raster_waypoints,
 )
+from planners.programs.joint_waypoints import joint_waypoints
+from planners.programs.raster import run_wrist_angles
 from planners.robot import load_robot
 
 PARTS = ("blade", "saddle", "dome", "cylinder")
@@ -144,6 +146,52 @@ def test_ik_over_the_program_on_one_branch():
     for k in range(result.raster.n_passes - 1):
         end, start = np.flatnonzero(index == k)[-1], np.flatnonzero(index == k + 1)[0]
         assert abs(result.q[start, 5] - result.q[end, 5]) < 0.03
+
+
+def test_the_run_turns_the_wrist_inside_its_limits(tmp_path):
+    """The reference controller turns the tool's y axis onto the direction of travel (eq. 32):
+    with the roll held, up to half a turn of the last joint at each turn of the snake. On the
+    whole dome, IK from the default seed starts the wrist at −3.69 rad, and the first turns
+    took it to its −2π limit (the run stopped, "joint_limit", at 3 % of the path). The raster
+    moves the last joint by whole turns to leave room. Checked in MuJoCo on the program's
+    first passes, at the waypoint curve (the env's path for a plan without the curvature
+    bound), against ``run_wrist_angles``'s prediction."""
+    from baselines.policies import reference_policy
+    from surface_finish_env.env import SurfaceFinishEnv
+    from surface_finish_env.planned_task import PlannedTaskData
+
+    robot = load_robot("ur10")
+    part = default_workpiece("ur10", "dome")
+    program = raster_waypoints(robot, part, RasterPattern())
+    raw = joint_waypoints(robot, raster_path(part, RasterPattern()).path).q
+    turns = (program.q - raw) / (2.0 * np.pi)
+    np.testing.assert_allclose(turns[:, :5], 0.0, atol=1e-12)  # only the last joint moves,
+    np.testing.assert_allclose(turns[:, 5], 1.0, atol=1e-12)  # by one whole turn here
+
+    end = np.flatnonzero(program.raster.pass_index == 5)[0]  # passes 0-4 and their turns
+    q = program.q[:end + 1]
+    points = np.array([robot.tcp_pose(qi).translation for qi in q])
+    axes = np.array([robot.tcp_pose(qi).rotation[:, 2] for qi in q])
+    speed = 0.09  # m/s, the whole dome's v_d
+    length = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+    PlannedTaskData("ur10", speed, points, axes, q, length / speed, 0.7, 0.0).save(
+        tmp_path / "task.npz")
+    env = SurfaceFinishEnv(robot="ur10", workpiece="dome", task=str(tmp_path / "task.npz"))
+    policy = reference_policy(env)
+    obs, _ = env.reset(seed=0)
+    wrist, state, first = [], None, np.ones(1, dtype=bool)
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=first)
+        first[:] = False
+        obs, _, terminated, truncated, info = env.step(action)
+        wrist.append(float(env.data.qpos[5]))
+        if terminated or truncated:
+            break
+    env.close()
+    assert info["termination_reason"] == "path_completed"
+    assert min(wrist) - 2.0 * np.pi < robot.position_lower[5]  # unmoved, it would have hit
+    predicted = run_wrist_angles(robot, program.raster, program.q)[:end + 1]
+    assert predicted.min() - 0.1 < min(wrist) and max(wrist) < predicted.max() + 0.1
 
 
 def test_constant_speed_on_the_passes_only():

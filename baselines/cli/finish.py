@@ -11,7 +11,9 @@ and ``plan.json``; ``rollout.npz`` (``time_s``, ``pad_tip_world_m`` (T, 3), ``in
 (``x_m``, ``y_m`` grid axes in the part's surface frame, ``depth_m`` (ny, nx), ``region_mask``, and
 more); ``removal_map.png``; and ``summary.json`` (flat keys; also written to ``--json``). DIR and
 ``--json`` are checked before any work; every file is written atomically. Bad input, an unreachable
-program or a failed solve: one line on stderr, exit 2.
+program or a failed solve: one line on stderr, exit 2. A run that stops before the end of the
+path (``termination_reason`` in the summary, e.g. ``joint_limit``): every file is written, one
+line on stderr says where it stopped, exit 1.
 """
 
 from __future__ import annotations
@@ -202,6 +204,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"completion {summary['completion_rate']:.0f}, force RMSE on passes "
           f"{summary['force_rmse_N']:.3f} N, coverage {summary['coverage_fraction']:.3f}, "
           f"depth CoV {summary['removal_depth_cov']:.3f} ({out})")
+    if summary["completion_rate"] < 1.0:
+        print(f"surface-finish finish: the run stopped ({summary['termination_reason']}) at "
+              f"{100.0 * summary['finished_fraction']:.1f} % of the path: the figures cover "
+              "that part only", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -36,7 +36,7 @@ naming the pass).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -48,6 +48,7 @@ from planners.programs.joint_waypoints import (
     joint_waypoints,
 )
 from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M, RobotModel
+from planners.trajectory import waypoint_curve
 
 DEFAULT_OVERLAP = 0.7
 """Share of the contact diameter two neighbouring passes overlap: step-over = (1 − 0.7)·2a =
@@ -58,6 +59,8 @@ against 0.13 at 0.8 a."""
 
 TURN_SHAPES = ("semicircle", "u")
 
+_COAXIAL = 0.999  # |last joint axis · tool z| above which the last joint rolls the tool
+_WRIST_MARGIN_RAD = 0.1  # kept from the last joint's limits by the run's wrist angles
 _DENSE_STEP_M = 5e-4  # plan sampling of the pass curves and the cross-section arc
 _GRADING = 3.0  # ratio of successive waypoint distances from a pass end
 
@@ -275,6 +278,7 @@ def raster_waypoints(robot: RobotModel, workpiece: Workpiece,
         joints = joint_waypoints(robot, raster.path, q_seed)
     except UnreachableWaypointError as exc:
         raise UnreachablePassError(f"{_where(raster, exc)}: {exc}") from exc
+    joints = replace(joints, q=_room_for_the_heading(robot, raster, joints.q))
     outside = (joints.q < robot.position_lower) | (joints.q > robot.position_upper)
     if outside.any():
         i, j = np.argwhere(outside)[0]
@@ -282,6 +286,51 @@ def raster_waypoints(robot: RobotModel, workpiece: Workpiece,
             f"{_where_index(raster, int(i))}: waypoint {i} needs joint {j} at "
             f"{joints.q[i, j]:.4f} rad, outside its limits")
     return RasterWaypoints(joints, raster)
+
+
+def run_wrist_angles(robot: RobotModel, raster: RasterPath, q: np.ndarray) -> np.ndarray | None:
+    """The last joint's angle [rad] at each waypoint (N,) when the tool's y axis is turned
+    from the program's frame onto the direction of travel about the tool axis, as the
+    reference controller turns it (docs/paper.md §5: the commanded velocity is along tool y,
+    eq. 32): with the roll held, half a turn at each turn of the snake, one way and back.
+    ``None`` where the last joint does not turn the tool about its axis (a tool off the
+    flange axis)."""
+    data = robot.new_data()
+    tool_z = raster.path.R_world_tool[:, :, 2]
+    tool_y = raster.path.R_world_tool[:, :, 1]
+    axis = np.array([robot.tcp_jacobian_world(qi, data)[3:, -1] for qi in q])  # last joint
+    along = np.sum(axis * tool_z, axis=1)
+    if np.min(np.abs(along)) < _COAXIAL:
+        return None
+    curve = waypoint_curve(np.array([robot.tcp_pose(qi, data).translation for qi in q]))
+    travel = curve(curve.x, 1)  # the tangent of the waypoint curve the controller follows
+    travel -= np.sum(travel * tool_z, axis=1, keepdims=True) * tool_z
+    heading = np.arctan2(np.sum(np.cross(tool_y, travel) * tool_z, axis=1),
+                         np.sum(tool_y * travel, axis=1))  # tool y → travel, about tool z
+    return q[:, -1] + np.sign(along) * np.unwrap(heading)
+
+
+def _room_for_the_heading(robot: RobotModel, raster: RasterPath, q: np.ndarray) -> np.ndarray:
+    """``q`` with the last joint moved by whole turns (the same tool poses) so that the wrist
+    angles of the run (``run_wrist_angles``, and the program's own) are centred in its
+    limits; ``UnreachablePassError`` if they do not fit. Continuation IK from the seed can
+    start the wrist near a limit, and the first half turn then runs into it (the whole dome
+    at the default margin: wrist 3 from −3.69 rad toward its −2π limit)."""
+    run = run_wrist_angles(robot, raster, q)
+    if run is None:
+        return q
+    low, high = min(run.min(), q[:, -1].min()), max(run.max(), q[:, -1].max())
+    lower, upper = robot.position_lower[-1], robot.position_upper[-1]
+    turns = round((0.5 * (lower + upper) - 0.5 * (low + high)) / (2.0 * math.pi))
+    shift = 2.0 * math.pi * turns
+    if low + shift < lower + _WRIST_MARGIN_RAD or high + shift > upper - _WRIST_MARGIN_RAD:
+        raise UnreachablePassError(
+            f"the run turns the tool about its axis with the direction of travel: the last "
+            f"joint needs {high - low:.3f} rad ({low + shift:.3f} to {high + shift:.3f} rad), "
+            f"more than its limits [{lower:.3f}, {upper:.3f}] rad leave")
+    out = q.copy()
+    out[:, -1] += shift
+    return out
 
 
 def _where(raster: RasterPath, exc: UnreachableWaypointError) -> str:
