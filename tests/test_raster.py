@@ -194,6 +194,19 @@ def test_the_run_turns_the_wrist_inside_its_limits(tmp_path):
     assert predicted.min() - 0.1 < min(wrist) and max(wrist) < predicted.max() + 0.1
 
 
+def test_a_wrist_without_room_for_the_turns_is_a_named_error():
+    """A last joint limited to ±2 rad (a 'limited' UR configuration): the blade raster's
+    waypoints fit (1.0-1.8 rad), but the run's half turns need 4.1 rad of it."""
+    from dataclasses import replace
+
+    robot = load_robot("ur10")
+    lower, upper = robot.position_lower.copy(), robot.position_upper.copy()
+    lower[5], upper[5] = -2.0, 2.0
+    limited = replace(robot, position_lower=lower, position_upper=upper)
+    with pytest.raises(UnreachablePassError, match="turns the tool about its axis"):
+        raster_waypoints(limited, default_workpiece("ur10", "blade"), RasterPattern(margin_m=0.1))
+
+
 def test_constant_speed_on_the_passes_only():
     """``plan_time_optimal(constant_speed_stages=...)``: ‖J_v q̇‖ = v_d on every grid point of a
     pass stage (to the solver's tolerance), ≤ v_d in the turns, which it takes slower."""

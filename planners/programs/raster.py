@@ -26,11 +26,15 @@ Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, 
   is the pass direction d projected onto the tangent plane everywhere, passes back and turns
   included: the pad is axisymmetric, so the wrist does not turn over at each turn. Without it
   y follows the travel (flipped on every other pass, like ``FinishingPath.along``).
+- **Wrist**: the reference controller turns the tool's y onto the direction of travel all the
+  same (eq. 32), up to half a turn of the last joint at each turn, so the last joint is moved
+  by whole turns (the same poses) to centre the run's angles in its limits
+  (``run_wrist_angles``).
 
 Errors, all before any solve: ``StepOverError`` (step-over above the pad's contact diameter),
 ``EmptyRegionError`` (the margin leaves no region, or no pass fits), ``RasterGeometryError``
 (a pass crosses a gap of the region, a turn leaves the part), ``UnreachablePassError`` (IK,
-naming the pass).
+naming the pass, or a last joint without room for the run's turns).
 """
 
 from __future__ import annotations
