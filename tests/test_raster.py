@@ -196,7 +196,8 @@ def test_the_run_turns_the_wrist_inside_its_limits(tmp_path):
 
 def test_a_wrist_without_room_for_the_turns_is_a_named_error():
     """A last joint limited to ±2 rad (a 'limited' UR configuration): the blade raster's
-    waypoints fit (1.0-1.8 rad), but the run's half turns need 4.1 rad of it."""
+    waypoints fit (1.10 to 1.65 rad), but the run's half turns take it to −2.07 rad, and whole
+    turns cannot move that range inside."""
     from dataclasses import replace
 
     robot = load_robot("ur10")
