@@ -5,7 +5,10 @@ waypoint inside each turn, with the tool at rest there (q̇ = q̈ = 0, eq. 4 at 
 every piece), the pieces are coupled only through v_d:
 
 1. every piece is planned on its own (``plan_time_optimal``, pieces side by side in worker
-   processes), each with its own largest speed v_c;
+   processes), each with its own largest speed v_c; a piece whose solve fails is planned again
+   with v_d bounded by the slowest speed of the others, from the guess slowed to it (IPOPT
+   from the plain guess ended in "Restoration_Failed" on the first piece of the cylinder's
+   raster at a 60 mm margin, and solved so);
 2. v_d = min_c v_c, and the pieces planned faster are planned again with v_d bounded by it
    (``speed_limit_mps``; minimum time puts v_d on the bound), each from its previous solution
    slowed down to it (``initial_trajectory``), until all agree within ``_SPEED_RTOL``;
@@ -113,8 +116,9 @@ def plan_program_in_pieces(
     status is the worst piece's.
 
     Raises:
-        PlanningError: bad input, a piece that fails (naming the piece and its status), or
-            a program without a split turn (plan it with ``plan_time_optimal``).
+        PlanningError: bad input, a piece that fails on its own and again with v_d bounded
+            (naming the piece and its status), or a program without a split turn (plan it
+            with ``plan_time_optimal``).
     """
     for key in ("constant_speed_stages", "speed_limit_mps", "initial_trajectory", "tool_curve"):
         if key in planner_options:
@@ -145,8 +149,19 @@ def plan_program_in_pieces(
                  **planner_options) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
     with _pool(workers, len(jobs)) as pool:
-        final = _run(pool, robot, jobs, list(range(len(jobs))), progress, "free")
-        all_solves = list(final)
+        failed: dict[int, PlanningError] = {}
+        final = _run(pool, robot, jobs, list(range(len(jobs))), progress, "free", failed)
+        all_solves = [t for t in final if t is not None]
+        if failed:  # again from the guess slowed to the slowest speed so far, v_d bounded
+            if not all_solves:
+                raise failed[min(failed)]
+            speed = min(t.speed_mps for t in all_solves)
+            again = sorted(failed)
+            retried = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed} for i in again],
+                           again, progress, f"failed free, v_d <= {speed:.4f} m/s")
+            all_solves += retried
+            for i, t in zip(again, retried, strict=True):
+                final[i] = t
         for _ in range(_MAX_ROUNDS):  # the faster pieces again, their v_d bounded by the min
             speed = min(t.speed_mps for t in final)
             again = [i for i, t in enumerate(final) if t.speed_mps > speed * (1.0 + _SPEED_RTOL)]
@@ -189,26 +204,38 @@ def _pool(workers: int, n_jobs: int):
 
 
 def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
-         progress: Callable[[str], None] | None, label: str) -> list[OptimalTrajectory]:
-    """Plan ``jobs`` (pieces ``names``), in ``pool`` if there is one; results in job order."""
+         progress: Callable[[str], None] | None, label: str,
+         failed: dict[int, PlanningError] | None = None) -> list[OptimalTrajectory | None]:
+    """Plan ``jobs`` (pieces ``names``), in ``pool`` if there is one; results in job order.
+    A piece's ``PlanningError`` ends the plan, or, given ``failed``, is kept there by job
+    index (its result ``None``)."""
     results: list[OptimalTrajectory | None] = [None] * len(jobs)
 
-    def done(i: int, trajectory: OptimalTrajectory) -> None:
+    def done(i: int, result) -> None:
+        try:
+            trajectory = _piece_or_error(names[i], result)
+        except PlanningError as exc:
+            if failed is None:
+                raise
+            failed[i] = exc
+            if progress is not None:
+                progress(f"{exc} ({label})")
+            return
         results[i] = trajectory
         if progress is not None:
-            finished = sum(r is not None for r in results)
+            finished = sum(r is not None for r in results) + len(failed or ())
             progress(f"piece {names[i]} ({label}): v_d {trajectory.speed_mps:.4f} m/s, "
                      f"{trajectory.stats.iterations} iterations [{finished}/{len(jobs)}]")
 
     if pool is None:
         for i, job in enumerate(jobs):
-            done(i, _piece_or_error(names[i], lambda job=job: _plan_piece(robot, job)))
+            done(i, lambda job=job: _plan_piece(robot, job))
         return results
     futures = {pool.submit(_plan_piece, robot, job): i for i, job in enumerate(jobs)}
     try:
         for future in concurrent.futures.as_completed(futures):
             i = futures[future]
-            done(i, _piece_or_error(names[i], future.result))
+            done(i, future.result)
     except BaseException:
         for future in futures:  # a failed piece ends the plan: drop the queued ones
             future.cancel()

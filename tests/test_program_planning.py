@@ -135,6 +135,50 @@ def test_speed_limit_bounds_v_d_and_the_start_is_a_slowed_solution(robot, progra
     assert slowed.stats.iterations < single.stats.iterations
 
 
+def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, program, planned,
+                                                                    monkeypatch):
+    """A free solve of piece 0 that fails (as IPOPT's "Restoration_Failed" on the cylinder's
+    first piece at a 60 mm margin) is planned again with v_d bounded by the slowest other
+    piece; failing that too, the plan fails naming the piece."""
+    import planners.program_planning as program_planning
+
+    _, _, pieces, flags = planned
+    real = program_planning._plan_piece
+    calls = []
+
+    def first_piece_fails_free(robot_, job, always=False):
+        first = np.array_equal(job["waypoints_q"][0], program.q[0])
+        calls.append((first, job.get("speed_limit_mps")))
+        if first and (always or job.get("speed_limit_mps") is None):
+            raise PlanningError("IPOPT failed with status Restoration_Failed: (test)")
+        return real(robot_, job)
+
+    monkeypatch.setattr(program_planning, "_plan_piece", first_piece_fails_free)
+    lines = []
+    again = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
+                                   intervals_per_stage=N_INTERVALS, between_knots=False,
+                                   progress=lines.append)
+    second_free = [limit for first, limit in calls if not first][0]
+    assert second_free is None
+    retry = [limit for first, limit in calls if first][1]
+    piece_1_speed = plan_time_optimal(
+        robot, program.q[pieces.bounds[1]:], intervals_per_stage=N_INTERVALS,
+        between_knots=False, constant_speed_stages=flags[pieces.bounds[1]:],
+        tool_curve=program_planning._curve_pieces(
+            waypoint_curve(np.array([robot.tcp_pose(q).translation for q in program.q])),
+            pieces.bounds[1], pieces.bounds[2])).speed_mps
+    assert retry == pytest.approx(piece_1_speed, rel=1e-9)  # bounded by the other piece
+    assert again.stats.success
+    assert again.speed_mps <= piece_1_speed * (1.0 + _SPEED_RTOL)  # one v_d, the bound
+    assert any("piece 0 of the program: IPOPT failed" in line for line in lines)
+
+    monkeypatch.setattr(program_planning, "_plan_piece",
+                        lambda r, job: first_piece_fails_free(r, job, always=True))
+    with pytest.raises(PlanningError, match="piece 0 of the program: IPOPT failed"):
+        plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
+                               intervals_per_stage=N_INTERVALS, between_knots=False)
+
+
 def test_bad_program_input_is_named(robot, program):
     flags = program.raster.stage_on_pass()
     with pytest.raises(PlanningError, match="sets speed_limit_mps per piece"):
