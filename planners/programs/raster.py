@@ -306,7 +306,7 @@ def run_wrist_angles(robot: RobotModel, raster: RasterPath, q: np.ndarray) -> np
     along = np.sum(axis * tool_z, axis=1)
     if np.min(np.abs(along)) < _COAXIAL:
         return None
-    curve = waypoint_curve(np.array([robot.tcp_pose(qi, data).translation for qi in q]))
+    curve = waypoint_curve(raster.path.points_world)  # the TCP's: IK put it on every point
     travel = curve(curve.x, 1)  # the tangent of the waypoint curve the controller follows
     travel -= np.sum(travel * tool_z, axis=1, keepdims=True) * tool_z
     heading = np.arctan2(np.sum(np.cross(tool_y, travel) * tool_z, axis=1),
