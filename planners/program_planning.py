@@ -11,7 +11,9 @@ every piece), the pieces are coupled only through v_d:
    raster at a 60 mm margin, and solved so);
 2. v_d = min_c v_c, and the pieces planned faster are planned again with v_d bounded by it
    (``speed_limit_mps``; minimum time puts v_d on the bound), each from its previous solution
-   slowed down to it (``initial_trajectory``), until all agree within ``_SPEED_RTOL``;
+   slowed down to it, with that solve's multipliers and lazy rows (``initial_trajectory``:
+   the blade raster's 128 waypoints take 1919 iterations in all against 2677 from the slowed
+   solution alone), until all agree within ``_SPEED_RTOL``;
 3. the pieces are joined at their shared rest nodes.
 
 Every piece holds the tool to its pieces of the whole program's waypoint curve

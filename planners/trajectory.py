@@ -39,6 +39,19 @@ class SolverStats:
 
 
 @dataclass(frozen=True)
+class SolverWarmStart:
+    """What a solve leaves to a later solve of the same waypoints and grid (``plan_time_optimal``
+    from ``initial_trajectory``): IPOPT's multipliers at the solution and the lazy rows its
+    last round held (see ``planners.trajectory_optimization``)."""
+
+    constraint_multipliers: dict[str, np.ndarray]  # λ_g of each constraint group, by name
+    bound_multipliers: np.ndarray  # λ_x, one per NLP variable
+    speed_band_intervals: np.ndarray  # (K-1,) bool: speed band rows between the knots
+    curvature_intervals: np.ndarray  # (K-1,) bool: path curvature rows
+    midpoint_torque: bool  # torques bounded at the midpoints too
+
+
+@dataclass(frozen=True)
 class TrajectorySample:
     """Joint trajectory sampled at times ``t`` [s]: arrays (len(t), nq)."""
 
@@ -74,6 +87,7 @@ class OptimalTrajectory:
     max_path_deviation_m: float  # max distance of dense TCP samples from the waypoint curve [m]
     stats: SolverStats
     max_path_curvature_per_m: float = float("nan")  # max TCP path curvature, dense samples [1/m]
+    warm_start: SolverWarmStart | None = None  # of the last solve; None: not one solve's result
 
     @property
     def duration_s(self) -> float:

@@ -47,7 +47,7 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   over 1 % on dense samples, every constant-speed interval gets the rows in one re-solve
   (lazy, as below; adding only the strays chased new ones over several re-solves on the
   raster programs): a spread under 2 %.
-  The rows cost ~2x the solve time on the UR10 blade (10.7 s against 4.9 s, 54 against 41
+  The rows cost ~2x the solve time on the UR10 blade (7.6 s against 3.4 s, 54 against 41
   iterations) and 0.06 % of its v_d.
 - **Path curvature (beyond the paper).** κ = ‖v × a‖ / ‖v‖³ of the TCP path (v = J_v q̇,
   a = J_v q̈ + J̇_v q̇) is bounded by ``curvature_bound`` (per stage: a multiple of the waypoint
@@ -83,6 +83,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -106,6 +107,7 @@ from planners.robot import ARM_JOINT_NAMES, RobotModel
 from planners.trajectory import (
     OptimalTrajectory,
     SolverStats,
+    SolverWarmStart,
     distance_to_curve,
     hermite_simpson_cubic,
     waypoint_curve,
@@ -118,7 +120,7 @@ _CURVATURE_MIN_SPEED = 0.05  # the check skips samples slower than this fraction
 _MAX_SOLVES = 4  # lazy rounds (midpoint torque, curvature, speed band) before giving up
 SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on an interior stage's curve piece (extrapolated)
 _DT_REF_S = 0.01  # Δt variables are scaled by this (the paper's initial Δt)
-_JIT_MIN_GRID = 200  # automatic jit pays for its compile time (~1 s, then cached) on large grids
+_JIT_MIN_GRID = 200  # without the cache, automatic jit pays for its compile time on large grids
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 MIDPOINT_TORQUE_MODES = ("on-violation", "always")
 _MIDPOINT_TORQUE_SLACK = 1e-6  # relative excess of a midpoint torque that triggers the re-solve
@@ -285,7 +287,9 @@ def plan_time_optimal(
         tolerance: IPOPT ``tol`` (and ``constr_viol_tol``).
         max_iterations: IPOPT iteration limit.
         jit: compile the constraint derivatives with the C compiler (CasADi ``jit``); ``None``:
-            when a compiler is found and the grid has ≥ 200 points. Same results, faster.
+            when a compiler is found, and the cache is on or the grid has ≥ 200 points (the
+            compiled code then outruns its compile time). Same results, faster: a 19-stage
+            raster piece (77 grid points) 10.0 s against 17.6 s.
         jit_cache: keep the compiled code and reuse it for problems with the same robot and
             structure: ``True`` in ``nlp_blocks.default_cache_dir()``, a path: there,
             ``False``: compile every time.
@@ -303,7 +307,11 @@ def plan_time_optimal(
             intervals instead of the spline guess, slowed down uniformly (q̇ × r, q̈ × r²,
             Δt_p / r) to ``speed_limit_mps`` where it is faster: a time-scaled solution
             satisfies every constraint again but the torque bound, which slowing down rarely
-            breaks.
+            breaks. Where it carries its solve's ``warm_start`` (a result of this function),
+            IPOPT starts from its multipliers too, with the lazy rows of its last round (a
+            raster piece planned again at the program's v_d: 71 iterations against 296);
+            should that solve fail, it is solved again from the trajectory alone, with a
+            ``RuntimeWarning``.
         tool_curve: the waypoint curve the tool path is held to (path tolerance, eq. 7's l_p,
             the curvature bound): a cubic spline with one piece per stage through the
             waypoints' TCP positions, e.g. the pieces of a longer program's curve; ``None``:
@@ -356,10 +364,11 @@ def plan_time_optimal(
             raise PlanningError("speed_limit_mps is given but no stage has the constant speed "
                                 "(v_d is not defined)")
         guess = _slowed_guess(dyn, layout, guess, constrained, speed_limit_mps)
-    use_jit = (compiler_available() and layout.n_grid >= _JIT_MIN_GRID) if jit is None \
-        else bool(jit)
     cache_dir = (default_cache_dir() if jit_cache is True else None if jit_cache is False
                  else Path(jit_cache))
+    # with the cache a robot's derivative code is compiled once (per block structure)
+    use_jit = (compiler_available() and (cache_dir is not None or layout.n_grid >= _JIT_MIN_GRID)
+               ) if jit is None else bool(jit)
     if midpoint_torque not in MIDPOINT_TORQUE_MODES:
         raise PlanningError(f"midpoint_torque must be one of {MIDPOINT_TORQUE_MODES}, "
                             f"got {midpoint_torque!r}")
@@ -374,6 +383,12 @@ def plan_time_optimal(
     steady = constrained[:-1] & constrained[1:]  # intervals at constant speed
     banded = (steady & (_run_edges(steady) | _stage_edges(layout)) if between_knots
               else np.zeros_like(steady))  # intervals with speed band rows
+    carried = _carried_warm_start(initial_trajectory, layout)
+    if carried is not None:  # the rows the previous solve ended with, from the start
+        if between_knots:
+            banded |= carried.speed_band_intervals & steady
+        curved |= carried.curvature_intervals & np.isfinite(interval_kappa)
+        with_midpoint_torque |= carried.midpoint_torque
     build_time, solve_time, iterations, solves, t_build = 0.0, 0.0, 0, 0, t_start
     warm = None  # (x, multipliers by constraint group, λ_x) of the previous solve
     while True:
@@ -390,6 +405,10 @@ def plan_time_optimal(
             solver_options.update(_WARM_START)
             start = {"x0": warm[0], "lam_x0": warm[2],
                      "lam_g0": _multipliers_by_group(nlp, warm[1])}
+        elif carried is not None:  # from initial_trajectory, slowed, and its multipliers
+            solver_options.update(_WARM_START)
+            start = {"x0": built.x0, "lam_x0": carried.bound_multipliers,
+                     "lam_g0": _multipliers_by_group(nlp, carried.constraint_multipliers)}
         solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, solver_options)
         build_time += time.perf_counter() - t_build
 
@@ -401,6 +420,12 @@ def plan_time_optimal(
         success = status in _SUCCESS
         iterations, solves = iterations + int(st["iter_count"]), solves + 1
         x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
+        if not success and warm is None and carried is not None:
+            warnings.warn(f"plan_time_optimal: the solve from initial_trajectory's multipliers "
+                          f"ended with IPOPT status {status}; solving again from the "
+                          f"trajectory alone", RuntimeWarning, stacklevel=2)
+            carried, t_build = None, time.perf_counter()
+            continue
         if not success and require_success:
             raise PlanningError(f"IPOPT failed with status {status}: "
                                 f"{_worst_violation(built, x, g)}")
@@ -419,7 +444,11 @@ def plan_time_optimal(
                 torque_over or (over & ~curved).any() or (off_speed & ~banded).any()):
             # done, or only intervals with rows over their bound: the rows hold it at the
             # knots, between them the curvature may exceed it (as q̈ does)
-            return replace(trajectory, max_path_curvature_per_m=float(kappa.max()))
+            return replace(trajectory, max_path_curvature_per_m=float(kappa.max()),
+                           warm_start=SolverWarmStart(
+                               _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
+                               np.asarray(sol["lam_x"]).ravel(), banded.copy(), curved.copy(),
+                               with_midpoint_torque))
         # out of bounds: solve again from here with the midpoint torques bounded, curvature
         # rows on the intervals over their bound and speed band rows where it strays
         with_midpoint_torque = with_midpoint_torque or torque_over
@@ -429,6 +458,17 @@ def plan_time_optimal(
         warm = (x, _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
                 np.asarray(sol["lam_x"]).ravel())
         t_build = time.perf_counter()
+
+
+def _carried_warm_start(initial: OptimalTrajectory | None,
+                        layout: _Layout) -> SolverWarmStart | None:
+    """``initial``'s warm start where it has one for this layout (the same variables and
+    intervals), else ``None``."""
+    carried = None if initial is None else initial.warm_start
+    if carried is None or carried.bound_multipliers.size != layout.n_variables \
+            or carried.speed_band_intervals.shape != (layout.n_grid - 1,):
+        return None
+    return carried
 
 
 def _slowed_guess(dyn: CasadiDynamics, layout: _Layout, guess: SplineGuess,
@@ -976,6 +1016,11 @@ def _ipopt_options(exact_hessian: bool, tolerance: float, max_iterations: int,
         # AMF, T_f within 6e-7 (measured); AMD (0), METIS (5), QAMD (6), PORD (4) were slower
         # on 44. Pass ipopt_options={"mumps_pivot_order": 7} for the automatic choice.
         "ipopt.mumps_pivot_order": 2,
+        # MUMPS's working space 50 % over its estimate (IPOPT's default: 1000 %, which it
+        # allocates and faults in at every factorization): UR10 44 waypoints 9.2 s against
+        # 10.2 s, a 19-stage raster piece 7.4 s against 8.6 s, the same iterations (measured);
+        # where the space runs short IPOPT enlarges it and factorizes again
+        "ipopt.mumps_mem_percent": 50,
         "ipopt.hessian_approximation": "exact" if exact_hessian else "limited-memory",
         "ipopt.tol": tolerance,
         "ipopt.constr_viol_tol": tolerance,

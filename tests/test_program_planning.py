@@ -135,6 +135,34 @@ def test_speed_limit_bounds_v_d_and_the_start_is_a_slowed_solution(robot, progra
     assert slowed.stats.iterations < single.stats.iterations
 
 
+def test_the_multipliers_carried_give_the_plan_of_the_trajectory_alone(robot, program,
+                                                                         planned):
+    """From ``initial_trajectory`` IPOPT starts from its multipliers too (its ``warm_start``):
+    the same problem solved to the same plan (v_d, T_f, grid) as from the slowed trajectory
+    alone, within the solver's tolerance (fewer iterations where the lazy rows and the
+    binding set are many: ``benchmarks/bench_planner.py --programs``; on this small problem
+    bounded at the knots only both take ~20). A warm solve that fails is solved again from the
+    trajectory alone, with a warning."""
+    from dataclasses import replace
+
+    _, single, _, flags = planned
+    assert single.warm_start is not None
+    options = dict(intervals_per_stage=N_INTERVALS, constant_speed_stages=flags,
+                   between_knots=False, speed_limit_mps=0.8 * single.speed_mps)
+    warm = plan_time_optimal(robot, program.q, initial_trajectory=single, **options)
+    alone = plan_time_optimal(robot, program.q,
+                              initial_trajectory=replace(single, warm_start=None), **options)
+    assert warm.stats.success and alone.stats.success
+    assert warm.speed_mps == pytest.approx(alone.speed_mps, rel=1e-7)
+    assert warm.duration_s == pytest.approx(alone.duration_s, rel=1e-6)
+    np.testing.assert_allclose(warm.t_grid, alone.t_grid, atol=1e-5)
+
+    with pytest.warns(RuntimeWarning, match="from initial_trajectory's multipliers ended"):
+        failed = plan_time_optimal(robot, program.q, initial_trajectory=single,
+                                   max_iterations=2, require_success=False, **options)
+    assert failed.stats.solves == 2 and failed.stats.iterations == 4
+
+
 def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, program, planned,
                                                                     monkeypatch):
     """A free solve of piece 0 that fails (as IPOPT's "Restoration_Failed" on the cylinder's

@@ -265,6 +265,26 @@ def test_compiled_cached_derivatives_give_the_same_plan(robot, waypoints, solved
 
 
 @pytest.mark.skipif(not compiler_available(), reason="no C compiler")
+def test_automatic_jit_compiles_small_grids_only_with_the_cache(robot, waypoints, tmp_path,
+                                                                monkeypatch):
+    """``jit=None`` compiles the derivative code of a small grid (13 points, far below the
+    200 that repay a compile without the cache) when the cache is on: the compile is paid
+    once per robot and block structure. Without the cache the small grid is not compiled."""
+    import planners.nlp_blocks as nlp_blocks
+
+    compiled = []
+    real = nlp_blocks._compile
+    monkeypatch.setattr(nlp_blocks, "_compile",
+                        lambda functions, cache_dir=None: compiled.append(cache_dir)
+                        or real(functions, cache_dir))
+    options = dict(intervals_per_stage=N_INTERVALS, max_iterations=1, require_success=False)
+    plan_time_optimal(robot, waypoints, jit_cache=False, **options)
+    assert compiled == []
+    plan_time_optimal(robot, waypoints, jit_cache=tmp_path, **options)
+    assert compiled == [tmp_path] and any(tmp_path.glob("*.so"))
+
+
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler")
 @pytest.mark.parametrize("damage", ["truncate", "overwrite", "no checksum"])
 def test_a_damaged_cached_library_is_compiled_again(tmp_path, damage):
     """A cached derivative library that is not the one stored (cut short, overwritten, or
