@@ -5,7 +5,9 @@ waypoint inside each turn, with the tool at rest there (q̇ = q̈ = 0, eq. 4 at 
 every piece), the pieces are coupled only through v_d:
 
 1. every piece is planned on its own (``plan_time_optimal``, pieces side by side in worker
-   processes), each with its own largest speed v_c; a piece whose solve fails is planned again
+   processes), each with its own largest speed v_c, its first solve without speed band rows
+   (``speed_band_edges=False``: on the raster pieces the dense check asks for them on every
+   interval anyway); a piece whose solve fails is planned again
    with v_d bounded by the slowest speed of the others, from the guess slowed to it (IPOPT
    from the plain guess ended in "Restoration_Failed" on the first piece of the cylinder's
    raster at a 60 mm margin, and solved so);
@@ -111,7 +113,7 @@ def plan_program_in_pieces(
     processes (1: in this process); ``progress`` receives a line per planned piece.
     ``planner_options`` go to every ``plan_time_optimal``
     call (not ``constant_speed_stages``, ``speed_limit_mps``, ``initial_trajectory``,
-    ``tool_curve``: set per piece).
+    ``tool_curve``: set per piece; ``speed_band_edges`` is ``False`` unless given).
 
     Returns the joined ``OptimalTrajectory``: its stats sum iterations, solves, variables and
     constraints over the pieces, ``solve_time_s`` is the wall time of all rounds and the
@@ -146,9 +148,10 @@ def plan_program_in_pieces(
                             f"{MIN_STAGES_PER_PIECE} stages): plan it with plan_time_optimal")
     points_tcp = np.array([robot.tcp_pose(q).translation for q in waypoints])
     curve = waypoint_curve(points_tcp)
+    options = {"speed_band_edges": False, **planner_options}  # module docstring, 1.
     jobs = [dict(waypoints_q=waypoints[a:b + 1], constant_speed_stages=flags[a:b],
                  tool_curve=_curve_pieces(curve, a, b), intervals_per_stage=intervals_per_stage,
-                 **planner_options) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+                 **options) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
     with _pool(workers, len(jobs)) as pool:
         failed: dict[int, PlanningError] = {}
@@ -226,8 +229,11 @@ def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
         results[i] = trajectory
         if progress is not None:
             finished = sum(r is not None for r in results) + len(failed or ())
+            status = trajectory.stats.status
             progress(f"piece {names[i]} ({label}): v_d {trajectory.speed_mps:.4f} m/s, "
-                     f"{trajectory.stats.iterations} iterations [{finished}/{len(jobs)}]")
+                     f"{trajectory.stats.iterations} iterations"
+                     f"{'' if status == 'Solve_Succeeded' else ', ' + status}"
+                     f" [{finished}/{len(jobs)}]")
 
     if pool is None:
         for i, job in enumerate(jobs):

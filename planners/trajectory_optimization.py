@@ -254,6 +254,7 @@ def plan_time_optimal(
     jit_cache: bool | str | Path = True,
     midpoint_torque: str = "on-violation",
     between_knots: bool = True,
+    speed_band_edges: bool = True,
     speed_limit_mps: float | None = None,
     initial_trajectory: OptimalTrajectory | None = None,
     tool_curve: CubicSpline | None = None,
@@ -300,6 +301,14 @@ def plan_time_optimal(
             iteration).
         between_knots: bound q̈ and the tool speed between the knots too (see the module
             docstring); ``False``: at grid points and midpoints only (the paper's eq. 10).
+        speed_band_edges: with ``between_knots``, the first solve holds the speed band on the
+            edges of the stages and runs (default: where the speed strays most, so that the
+            dense check rarely asks for more: the UR10 weave in one solve); ``False``: on no
+            interval, the check then adding the band rows where the speed strays. The
+            program planner's pieces use ``False``: there the check asks for the rows on
+            every interval anyway, and the first solve without them is the cheaper (the
+            128-waypoint blade raster's seven free solves: 1222 iterations against 1513; the
+            whole program 38.6 s against 48.6 s).
         speed_limit_mps: an upper bound on v_d [m/s] (the common speed of a program planned in
             pieces, ``planners.program_planning``: minimum time puts v_d on the bound where the
             stages allow it); ``None``: unbounded.
@@ -381,7 +390,8 @@ def plan_time_optimal(
     interval_kappa = stage_kappa[layout.stage_of_interval]  # bound per interval [1/m]
     curved = np.zeros(layout.n_grid - 1, dtype=bool)  # intervals with curvature rows
     steady = constrained[:-1] & constrained[1:]  # intervals at constant speed
-    banded = (steady & (_run_edges(steady) | _stage_edges(layout)) if between_knots
+    banded = (steady & (_run_edges(steady) | _stage_edges(layout))
+              if between_knots and speed_band_edges
               else np.zeros_like(steady))  # intervals with speed band rows
     carried = _carried_warm_start(initial_trajectory, layout)
     if carried is not None:  # the rows the previous solve ended with, from the start

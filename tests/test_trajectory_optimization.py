@@ -92,6 +92,21 @@ def test_acceleration_and_speed_hold_between_the_knots(solved, robot, waypoints)
     assert knots_only.stats.success
 
 
+def test_speed_band_from_no_edges_holds_the_same_bounds(solved, robot, waypoints):
+    """``speed_band_edges=False`` (the program planner's pieces): the first solve has no band
+    rows; the dense check adds them where the speed strays over 1 %, so the q̈ bound and the
+    2 % spread hold as with the edges, and the same problem is solved (v_d within 0.1 %)."""
+    plan = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=False,
+                             speed_band_edges=False)
+    acceleration_excess, speed_spread = _dense_excess(plan, robot)
+    assert plan.stats.success
+    assert acceleration_excess <= 1 / 24 + 1e-6
+    assert speed_spread <= 0.02
+    if plan.warm_start.speed_band_intervals.any():  # added by the check: a second solve
+        assert plan.stats.solves > 1
+    assert plan.speed_mps == pytest.approx(solved.speed_mps, rel=1e-3)
+
+
 def test_torques_are_inverse_dynamics(solved, robot):
     data = robot.new_data()
     for q, qd, qdd, tau in ((solved.q_grid, solved.qd_grid, solved.qdd_grid, solved.tau_grid),
