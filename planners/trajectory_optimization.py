@@ -333,8 +333,9 @@ def plan_time_optimal(
         PlanningError: bad input (naming the cause) or a failed solve (naming the IPOPT status
             and the most violated constraint group).
     """
-    if not isinstance(stage_length, (bool, np.bool_)):
-        raise PlanningError(f"stage_length must be True or False, got {stage_length!r}")
+    for name, flag in (("stage_length", stage_length), ("speed_band_edges", speed_band_edges)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise PlanningError(f"{name} must be True or False, got {flag!r}")
     if curvature_bound is not None and not isinstance(curvature_bound, CurvatureBound):
         raise PlanningError(f"curvature_bound must be a CurvatureBound or None, got "
                             f"{curvature_bound!r}")

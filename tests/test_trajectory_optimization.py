@@ -362,6 +362,8 @@ def test_curvature_bound_values_are_checked():
         plan_time_optimal(load_robot("ur5"), np.zeros((2, 6)), curvature_bound=10.0)
     with pytest.raises(PlanningError, match="stage_length must be True or False"):
         plan_time_optimal(load_robot("ur5"), np.zeros((2, 6)), stage_length="yes")
+    with pytest.raises(PlanningError, match="speed_band_edges must be True or False"):
+        plan_time_optimal(load_robot("ur5"), np.zeros((2, 6)), speed_band_edges=None)
 
 
 @pytest.mark.slow
