@@ -401,7 +401,9 @@ def plan_time_optimal(
         curved |= carried.curvature_intervals & np.isfinite(interval_kappa)
         with_midpoint_torque |= carried.midpoint_torque
     build_time, solve_time, iterations, solves, t_build = 0.0, 0.0, 0, 0, t_start
-    warm = None  # (x, multipliers by constraint group, λ_x) of the previous solve
+    # (x, multipliers by constraint group, λ_x) of the previous solve; x None: the built start
+    warm = None if carried is None else (None, carried.constraint_multipliers,
+                                         carried.bound_multipliers)
     while True:
         built = _build_nlp(dyn, robot, layout, waypoints, guess, curve, constrained, ramp,
                            tau_max, (lo_dt, hi_dt), path_tolerance_m, use_jit, cache_dir,
@@ -412,14 +414,10 @@ def plan_time_optimal(
         solver_options = {**options, **(nlp.options if exact_hessian
                                         else {"jac_g": nlp.options["jac_g"]})}
         start = {"x0": built.x0}
-        if warm is not None:  # from the previous solution, its multipliers included
-            solver_options.update(_WARM_START)
-            start = {"x0": warm[0], "lam_x0": warm[2],
+        if warm is not None:  # from the previous solution (or initial_trajectory, slowed)
+            solver_options.update(_WARM_START)  # and its multipliers
+            start = {"x0": built.x0 if warm[0] is None else warm[0], "lam_x0": warm[2],
                      "lam_g0": _multipliers_by_group(nlp, warm[1])}
-        elif carried is not None:  # from initial_trajectory, slowed, and its multipliers
-            solver_options.update(_WARM_START)
-            start = {"x0": built.x0, "lam_x0": carried.bound_multipliers,
-                     "lam_g0": _multipliers_by_group(nlp, carried.constraint_multipliers)}
         solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, solver_options)
         build_time += time.perf_counter() - t_build
 
@@ -431,11 +429,11 @@ def plan_time_optimal(
         success = status in _SUCCESS
         iterations, solves = iterations + int(st["iter_count"]), solves + 1
         x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
-        if not success and warm is None and carried is not None:
+        if not success and warm is not None and warm[0] is None:
             warnings.warn(f"plan_time_optimal: the solve from initial_trajectory's multipliers "
                           f"ended with IPOPT status {status}; solving again from the "
                           f"trajectory alone", RuntimeWarning, stacklevel=2)
-            carried, t_build = None, time.perf_counter()
+            warm, t_build = None, time.perf_counter()
             continue
         if not success and require_success:
             raise PlanningError(f"IPOPT failed with status {status}: "
@@ -451,23 +449,22 @@ def plan_time_optimal(
         off_speed = (steady & (_dense_speed_deviation(v_dense, trajectory.speed_mps)
                                > _SPEED_BAND_CHECK)
                      if between_knots else np.zeros_like(steady))
+        multipliers = _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel())
+        lam_x = np.asarray(sol["lam_x"]).ravel()
         if not success or solves >= _MAX_SOLVES or not (
                 torque_over or (over & ~curved).any() or (off_speed & ~banded).any()):
             # done, or only intervals with rows over their bound: the rows hold it at the
             # knots, between them the curvature may exceed it (as q̈ does)
             return replace(trajectory, max_path_curvature_per_m=float(kappa.max()),
-                           warm_start=SolverWarmStart(
-                               _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
-                               np.asarray(sol["lam_x"]).ravel(), banded.copy(), curved.copy(),
-                               with_midpoint_torque))
+                           warm_start=SolverWarmStart(multipliers, lam_x, banded.copy(),
+                                                      curved.copy(), with_midpoint_torque))
         # out of bounds: solve again from here with the midpoint torques bounded, curvature
         # rows on the intervals over their bound and speed band rows where it strays
         with_midpoint_torque = with_midpoint_torque or torque_over
         curved |= over
         if (off_speed & ~banded).any():  # all of them at once: one re-solve, not a chase
             banded |= steady
-        warm = (x, _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()),
-                np.asarray(sol["lam_x"]).ravel())
+        warm = (x, multipliers, lam_x)
         t_build = time.perf_counter()
 
 
