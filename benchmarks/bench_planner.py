@@ -23,10 +23,12 @@ With ``--scaling`` instead: the scaling table, the UR10 blade weave at each coun
 warm derivative cache (filled by a first one-iteration solve): variables, IPOPT iterations and
 status, build, solve, total, solve per waypoint and v_d; ``--reference``: each size also with
 MUMPS's automatic ordering (the former default) beside it; ``--max-solve-s`` skips the sizes
-after the first whose solve exceeded it.
+after the first whose solve exceeded it. On the task cases and the scaling table,
+``--ipopt-option NAME=VALUE`` (repeatable) tries an IPOPT setting on top of the planner's (the
+README's "tried, not adopted" figures).
 
     python benchmarks/bench_planner.py --scaling [--sizes 7,44,100,200,400] [--reference] \
-        [--knots-only]
+        [--knots-only] [--ipopt-option NAME=VALUE ...]
 
 With ``--programs`` instead: raster programs on the UR10 blade at each of ``--margins`` (128 to
 765 waypoints), each planned in pieces (``planners.program_planning``, ``--workers`` side by
@@ -204,11 +206,13 @@ def verify(robot: RobotModel, traj: OptimalTrajectory, waypoints: np.ndarray) ->
 
 def run_case(case: str, robot: RobotModel, waypoints: np.ndarray, cache: str,
              cache_dir: str, peer: tuple[float, float, float, float],
-             between_knots: bool = True) -> BenchRow:
-    """Plan once (``cache``: cold or warm in ``cache_dir``); ``peer``: ``peer_speed``'s result."""
+             between_knots: bool = True, ipopt_options: dict | None = None) -> BenchRow:
+    """Plan once (``cache``: cold or warm in ``cache_dir``); ``peer``: ``peer_speed``'s result;
+    ``ipopt_options``: IPOPT options on top of the planner's (a trial of a setting)."""
     t0 = time.perf_counter()
     traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
-                             jit_cache=cache_dir, between_knots=between_knots)
+                             jit_cache=cache_dir, between_knots=between_knots,
+                             ipopt_options=ipopt_options)
     total = time.perf_counter() - t0
     v_peer, v_int, v_in, v_out = peer
     st = traj.stats
@@ -234,10 +238,12 @@ class ScalingRow:
 
 
 def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
-                  reference: bool = False, between_knots: bool = True) -> list[ScalingRow]:
+                  reference: bool = False, between_knots: bool = True,
+                  ipopt_options: dict | None = None) -> list[ScalingRow]:
     """The UR10 blade weave at each count in ``sizes`` (warm cache), smallest first; with
     ``reference`` each also with MUMPS's automatic ordering (the planner's former default);
-    ``between_knots=False``: q̈ and the tool speed bounded at the knots only."""
+    ``between_knots=False``: q̈ and the tool speed bounded at the knots only; ``ipopt_options``:
+    IPOPT options on top of the planner's (a trial of a setting)."""
     from planners.programs import weave_waypoints
 
     robot = load_robot("ur10")
@@ -250,7 +256,9 @@ def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
         for count in sorted(sizes):
             waypoints = weave_waypoints(robot, count).q
             for ordering in ("amf", "auto") if reference else ("amf",):
-                options = {"mumps_pivot_order": 7} if ordering == "auto" else None
+                options = dict(ipopt_options or {})
+                if ordering == "auto":
+                    options["mumps_pivot_order"] = 7
                 t0 = time.perf_counter()
                 traj = plan_time_optimal(robot, waypoints, torque_fraction=TORQUE_FRACTION,
                                          jit=True, jit_cache=cache_dir, ipopt_options=options,
@@ -365,6 +373,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", action="store_true",
                         help="scaling table: each size also with MUMPS's automatic ordering "
                              "(the planner's former default) beside it")
+    parser.add_argument("--ipopt-option", action="append", type=_ipopt_option, default=[],
+                        metavar="NAME=VALUE",
+                        help="an IPOPT option on top of the planner's, e.g. "
+                             "linear_solver=spral (repeatable; a trial, not a default; the "
+                             "task cases and the scaling table)")
     parser.add_argument("--knots-only", action="store_true",
                         help="plan with q̈ and the tool speed bounded at the knots only (the "
                              "paper's eq. 10; between_knots=False)")
@@ -383,6 +396,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--single-max-waypoints", type=int, default=450,
                         help="program table: larger programs are planned in pieces only")
     args = parser.parse_args(argv)
+    trial = dict(args.ipopt_option)
+    if args.programs and trial:
+        parser.error("--ipopt-option: the task cases and the scaling table only")
     if args.programs:
         print(f"{'margin':>6s} {'N+1':>5s} {'pass':>4s} {'solver':6s} {'pcs':>4s} "
               f"{'vars':>7s} {'iter':>6s} {'slv':>4s} {'total':>8s} {'tot/wp':>8s} "
@@ -399,11 +415,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'N+1':>5s} {'order':5s} {'vars':>7s} {'iter':>5s} {'build':>7s} "
               f"{'solve':>8s} {'total':>8s} {'solve/wp':>8s} {'v_d':>8s} {'T':>8s}  status")
         rows = scaling_table(args.sizes, args.max_solve_s, args.reference,
-                             not args.knots_only)
+                             not args.knots_only, trial)
         print("UR10 blade weave, IPOPT + MUMPS (order: its fill-reducing ordering, amf the "
               "planner's, auto MUMPS's own choice), warm derivative cache, "
-              f"{'knots only' if args.knots_only else 'bounds between knots'}; times [s] "
-              "wall, v_d [m/s]")
+              f"{'knots only' if args.knots_only else 'bounds between knots'}"
+              f"{'; IPOPT options ' + str(trial) if trial else ''}; times [s] wall, v_d [m/s]")
         _write_rows(args.json, rows)
         return 0
     cases = []
@@ -418,7 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as cache_dir:
         for case in cases:
             peer = peer_speed(*case[1:])  # the fixed spline's: the same for both runs
-            rows += [run_case(*case, cache, cache_dir, peer, not args.knots_only)
+            rows += [run_case(*case, cache, cache_dir, peer, not args.knots_only, trial)
                      for cache in ("cold", "warm")]
     header = (f"{'case':16s} {'cache':5s} {'N+1':>4s} {'vars':>6s} {'build':>6s} {'iter':>5s} "
               f"{'solve':>6s} {'total':>6s} {'v_d':>7s} {'T':>6s} {'v_peer':>7s} {'ratio':>6s} "
@@ -430,6 +446,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r.duration_s:6.3f} {r.peer_speed_mps:7.4f} {r.ratio:6.3f} "
               f"{r.torque_excess_dense:7.3f} {r.speed_spread_dense:8.2e} "
               f"{r.waypoint_error_rad:8.1e} {r.max_path_deviation_m:8.2e}")
+    if trial:
+        print(f"IPOPT options on top of the planner's: {trial}")
     print("times [s], speeds [m/s]; tau_x: max |tau|/(0.7 effort) - 1 on dense samples "
           "(< 0: inside); spread: (max-min)/v_d of the tool speed on dense samples of the "
           "constant-speed stages; dev: max distance from the waypoint curve [m]")
@@ -457,6 +475,19 @@ def _sizes(text: str) -> list[int]:
     if not sizes or min(sizes) < 2:
         raise argparse.ArgumentTypeError(f"--sizes: counts >= 2, got {text!r}")
     return sizes
+
+
+def _ipopt_option(text: str) -> tuple[str, int | float | str]:
+    """``NAME=VALUE`` → (name, value as int, else float, else the string)."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(f"--ipopt-option: NAME=VALUE, got {text!r}")
+    for cast in (int, float):
+        try:
+            return name.strip(), cast(value)
+        except ValueError:
+            pass
+    return name.strip(), value.strip()
 
 
 def _margins(text: str) -> list[float]:
