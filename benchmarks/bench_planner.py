@@ -51,9 +51,14 @@ import numpy as np
 import pinocchio as pin
 import toppra as ta
 
+from planners.errors import PlanningError
 from planners.robot import RobotModel, load_robot
 from planners.trajectory import OptimalTrajectory
-from planners.trajectory_optimization import plan_time_optimal, spline_guess
+from planners.trajectory_optimization import (
+    check_ipopt_options,
+    plan_time_optimal,
+    spline_guess,
+)
 
 TORQUE_FRACTION = 0.7
 
@@ -399,8 +404,11 @@ def main(argv: list[str] | None = None) -> int:
     trial = dict(args.ipopt_option)
     if args.programs and trial:
         parser.error("--ipopt-option: the task cases and the scaling table only")
-    if trial and (problem := _ipopt_option_problem(trial)):
-        parser.error(f"--ipopt-option {trial}: {problem}")
+    try:
+        if trial:
+            check_ipopt_options(trial)
+    except PlanningError as exc:
+        parser.error(f"--ipopt-option: {exc}")
     if args.programs:
         print(f"{'margin':>6s} {'N+1':>5s} {'pass':>4s} {'solver':6s} {'pcs':>4s} "
               f"{'vars':>7s} {'iter':>6s} {'slv':>4s} {'total':>8s} {'tot/wp':>8s} "
@@ -490,23 +498,6 @@ def _ipopt_option(text: str) -> tuple[str, int | float | str]:
         except ValueError:
             pass
     return name.strip(), value.strip()
-
-
-def _ipopt_option_problem(options: dict) -> str | None:
-    """Why IPOPT refuses ``options`` (an unknown name, an invalid value, a linear solver it cannot
-    load), found on a one-variable problem before any planning; ``None`` if it takes them."""
-    import casadi as ca
-
-    x = ca.SX.sym("x")
-    try:
-        check = ca.nlpsol("option_check", "ipopt", {"x": x, "f": (x - 1.0) ** 2},
-                          {**{f"ipopt.{k}": v for k, v in options.items()},
-                           "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
-        check(x0=0.0)
-    except RuntimeError as exc:
-        return str(exc).strip().splitlines()[-1]
-    status = check.stats()["return_status"]  # a linear solver that does not load: at solve time
-    return f"IPOPT's status {status}" if status == "Invalid_Option" else None
 
 
 def _margins(text: str) -> list[float]:

@@ -325,7 +325,8 @@ def plan_time_optimal(
             the curvature bound): a cubic spline with one piece per stage through the
             waypoints' TCP positions, e.g. the pieces of a longer program's curve; ``None``:
             ``trajectory.waypoint_curve`` of the waypoints.
-        ipopt_options: extra IPOPT options, e.g. ``{"print_timing_statistics": "yes"}``.
+        ipopt_options: extra IPOPT options, e.g. ``{"print_timing_statistics": "yes"}``;
+            one IPOPT refuses is a ``PlanningError`` before any work (``check_ipopt_options``).
         verbose: print IPOPT's iteration log.
         require_success: raise ``PlanningError`` unless IPOPT converges.
 
@@ -339,6 +340,8 @@ def plan_time_optimal(
     if curvature_bound is not None and not isinstance(curvature_bound, CurvatureBound):
         raise PlanningError(f"curvature_bound must be a CurvatureBound or None, got "
                             f"{curvature_bound!r}")
+    if ipopt_options:
+        check_ipopt_options(ipopt_options)
     t_start = time.perf_counter()
     waypoints = validate_waypoints(robot, waypoints_q)
     n_stages = waypoints.shape[0] - 1
@@ -1041,6 +1044,23 @@ def _ipopt_options(exact_hessian: bool, tolerance: float, max_iterations: int,
         "ipopt.sb": "yes",
         "print_time": verbose,
     }
+
+
+def check_ipopt_options(options: dict) -> None:
+    """Raise ``PlanningError`` naming why IPOPT refuses ``options`` (an unknown name, an invalid
+    value, a linear solver it cannot load), found on a one-variable problem in milliseconds."""
+    x = ca.SX.sym("x")
+    try:
+        check = ca.nlpsol("option_check", "ipopt", {"x": x, "f": (x - 1.0) ** 2},
+                          {**{f"ipopt.{k}": v for k, v in options.items()},
+                           "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+        check(x0=0.0)
+    except RuntimeError as exc:
+        raise PlanningError(f"ipopt_options {options}: "
+                            f"{str(exc).strip().splitlines()[-1]}") from exc
+    status = check.stats()["return_status"]  # a linear solver that does not load: at solve time
+    if status == "Invalid_Option":
+        raise PlanningError(f"ipopt_options {options}: IPOPT's status {status}")
 
 
 def _worst_violation(built: _Nlp, x: np.ndarray, g: np.ndarray) -> str:

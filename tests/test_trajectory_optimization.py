@@ -222,6 +222,13 @@ def test_bad_options_raise(robot, waypoints):
         plan_time_optimal(robot, waypoints, intervals_per_stage=[3, 3], jit=False)
     with pytest.raises(PlanningError, match="torque_fraction"):
         plan_time_optimal(robot, waypoints, torque_fraction=1.5, jit=False)
+    # IPOPT's own refusals (unknown name, invalid value, a linear solver that does not load,
+    # which IPOPT finds only when it solves) come before the build
+    for options, match in (({"no_such_option": 1}, "No such IPOPT option: no_such_option"),
+                           ({"linear_solver": "pardisomkl"}, "Invalid options"),
+                           ({"linear_solver": "pardiso"}, "Invalid_Option")):
+        with pytest.raises(PlanningError, match=match):
+            plan_time_optimal(robot, waypoints, jit=False, ipopt_options=options)
 
 
 def test_midpoint_torque_bound_is_added_when_violated(robot, waypoints, solved):
