@@ -141,9 +141,11 @@ def evaluate_episodes_parallel(
     the project once for all workers, else ``spawn``). A failure in a worker is raised here.
     """
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
     from tqdm.auto import tqdm
+
+    from planners.worker_pool import process_pool
 
     if int(workers) < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
@@ -160,11 +162,10 @@ def evaluate_episodes_parallel(
     remote = seeds[1:] if first_episode is not None else seeds
     bar = tqdm(total=episodes, desc="episodes", disable=not progress)
     if remote:
-        context = multiprocessing.get_context(start_method)
-        if start_method == "forkserver":  # import once in the server, not in every worker
-            context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
-        with ProcessPoolExecutor(max_workers=min(int(workers), len(remote)), mp_context=context,
-                                 initializer=_init_worker, initargs=(factory,)) as pool:
+        # the fork server imports the project once for all workers; Ctrl-C ends the workers
+        with process_pool(min(int(workers), len(remote)), start_method,
+                          initializer=_init_worker, initargs=(factory,),
+                          preload=FORKSERVER_PRELOAD) as pool:
             futures = [pool.submit(_worker_episode, s) for s in remote]
             if first_episode is not None:
                 env, policy = first_episode

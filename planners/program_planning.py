@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
-import multiprocessing
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -51,6 +50,7 @@ from planners.trajectory import (
     waypoint_curve,
 )
 from planners.trajectory_optimization import plan_time_optimal, validate_waypoints
+from planners.worker_pool import process_pool
 
 MIN_STAGES_PER_PIECE = 8  # a split is skipped where it would leave a shorter piece
 _SPEED_RTOL = 1e-4  # pieces whose v_d is this much above the slowest one's are planned again
@@ -202,9 +202,7 @@ def _pool(workers: int, n_jobs: int):
     if workers == 1 or n_jobs == 1:
         yield None
         return
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(min(workers, n_jobs),
-                                                mp_context=context) as pool:
+    with process_pool(min(workers, n_jobs), "spawn") as pool:  # Ctrl-C ends the workers
         yield pool
 
 

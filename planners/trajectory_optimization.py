@@ -84,7 +84,7 @@ import contextlib
 import ctypes
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -112,6 +112,7 @@ from planners.trajectory import (
     hermite_simpson_cubic,
     waypoint_curve,
 )
+from planners.worker_pool import interruptible
 
 DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
 _CURVATURE_SAMPLES = 10  # dense samples per interval of the curvature check
@@ -261,6 +262,7 @@ def plan_time_optimal(
     ipopt_options: dict | None = None,
     verbose: bool = False,
     require_success: bool = True,
+    progress: Callable[[str], None] | None = None,
 ) -> OptimalTrajectory:
     """Minimum-time trajectory through ``waypoints_q`` (N+1, nq) [rad] at constant tool speed.
 
@@ -329,6 +331,8 @@ def plan_time_optimal(
             one IPOPT refuses is a ``PlanningError`` before any work (``check_ipopt_options``).
         verbose: print IPOPT's iteration log.
         require_success: raise ``PlanningError`` unless IPOPT converges.
+        progress: receives a line (solve, iteration, T_f, elapsed) at IPOPT's first
+            iteration and then at most every ``PROGRESS_INTERVAL_S``; ``None``: silent.
 
     Raises:
         PlanningError: bad input (naming the cause) or a failed solve (naming the IPOPT status
@@ -421,14 +425,21 @@ def plan_time_optimal(
             solver_options.update(_WARM_START)  # and its multipliers
             start = {"x0": built.x0 if warm[0] is None else warm[0], "lam_x0": warm[2],
                      "lam_g0": _multipliers_by_group(nlp, warm[1])}
+        reporter = None if progress is None else _ProgressCallback(
+            layout.n_variables, int(nlp.lbg.size), solves + 1, t_start, progress)
+        if reporter is not None:
+            solver_options["iteration_callback"] = reporter
         solver = ca.nlpsol("time_optimal", "ipopt", nlp.problem, solver_options)
         build_time += time.perf_counter() - t_build
 
         t_solve = time.perf_counter()
-        sol = solver(**start, lbx=built.lbx, ubx=built.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        with interruptible() as interrupt:
+            sol = solver(**start, lbx=built.lbx, ubx=built.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         solve_time += time.perf_counter() - t_solve
         st = solver.stats()
         status = str(st["return_status"])
+        if interrupt.interrupted:  # CasADi turned Ctrl-C into NonIpopt_Exception_Thrown
+            raise KeyboardInterrupt
         success = status in _SUCCESS
         iterations, solves = iterations + int(st["iter_count"]), solves + 1
         x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
@@ -469,6 +480,54 @@ def plan_time_optimal(
             banded |= steady
         warm = (x, multipliers, lam_x)
         t_build = time.perf_counter()
+
+
+PROGRESS_INTERVAL_S = 1.0
+"""Least time between two of ``plan_time_optimal``'s progress lines [s]."""
+
+
+class _ProgressCallback(ca.Callback):
+    """IPOPT's per-iteration callback (CasADi ``iteration_callback``): a progress line with
+    the objective T_f [s] at the first iteration and then every ``PROGRESS_INTERVAL_S``."""
+
+    def __init__(self, n_x: int, n_g: int, solve: int, t_start: float,
+                 report: Callable[[str], None]) -> None:
+        ca.Callback.__init__(self)
+        self._n_x, self._n_g, self._solve, self._t_start = n_x, n_g, solve, t_start
+        self._report, self._iteration, self._last = report, 0, -np.inf
+        self.construct(f"progress_{solve}", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self._n_x)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self._n_g)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list:
+        self._iteration += 1
+        now = time.perf_counter()
+        if now - self._last >= PROGRESS_INTERVAL_S:
+            self._last = now
+            self._report(f"solve {self._solve}, IPOPT iteration {self._iteration}: T_f "
+                         f"{float(arg[ca.nlpsol_out().index('f')]):.4f} s, "
+                         f"{now - self._t_start:.1f} s")
+        return [0]
 
 
 def _carried_warm_start(initial: OptimalTrajectory | None,

@@ -208,6 +208,7 @@ def test_a_wrist_without_room_for_the_turns_is_a_named_error():
         raster_waypoints(limited, default_workpiece("ur10", "blade"), RasterPattern(margin_m=0.1))
 
 
+@pytest.mark.slow
 def test_constant_speed_on_the_passes_only():
     """``plan_time_optimal(constant_speed_stages=...)``: ‖J_v q̇‖ = v_d on every grid point of a
     pass stage (to the solver's tolerance), ≤ v_d in the turns, which it takes slower."""

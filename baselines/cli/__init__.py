@@ -4,7 +4,7 @@ Each module defines ``add_parser(subparsers)``, which registers its subcommand a
 ``func(args) -> int`` as the parser default. Heavy imports (CasADi solves, MuJoCo models,
 torch) happen inside ``func``; ``add_parser`` imports only the constants its choices come from.
 Exit status: 0 on success, 2 on bad input or a failed solve (one line on stderr naming the
-cause).
+cause), 130 after Ctrl-C (within a second, worker processes ended, no file half-written).
 """
 
 from __future__ import annotations
@@ -30,9 +30,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT, as a shell reports it)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:  # every output file is atomic: none is left half-written
+        print(f"surface-finish {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -38,6 +38,17 @@ def positive_int(text: str) -> int:
     return value
 
 
+def unit_fraction(text: str) -> float:
+    """An argparse type: a share in (0, 1], e.g. of the URDF effort limits."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1], got {text!r}") from None
+    if not 0.0 < value <= 1.0:  # NaN fails this too
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {value}")
+    return value
+
+
 def field_default(cls: type, name: str) -> Any:
     """The default of dataclass field ``name`` of ``cls`` (its one home)."""
     for f in fields(cls):

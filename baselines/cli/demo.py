@@ -18,16 +18,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from surface_finish_env.scenarios import SCENARIOS
 
     p = subparsers.add_parser("demo", help="plan the blade task and run the reference policy",
-                              description=__doc__)
-    p.add_argument("--robot", default="ur10", choices=sorted(ROBOT_URDFS))
+                              description=__doc__,
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--robot", default="ur10", choices=sorted(ROBOT_URDFS), help="arm model")
     p.add_argument("--count", type=int, default=DEFAULT_WAYPOINT_COUNT,
-                   help=f"number of waypoints (default: {DEFAULT_WAYPOINT_COUNT})")
-    p.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS))
+                   help="number of waypoints")
+    p.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS),
+                   help="env scenario (surface_finish_env.scenarios)")
     p.add_argument("--episodes", type=int, default=1, help="episodes, seeds 0 ... N-1")
     p.add_argument("--out", default="demo_output", help="folder for the figures and metrics")
     p.add_argument("--video", default=None, help="also write a video of the run: FILE.mp4 or "
                                                  "FILE.gif (needs a display or EGL)")
     p.set_defaults(func=run)
+
+
+def _print_progress(line: str) -> None:
+    print(f"      {line}", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         # as the shipped plans: eq. 7 and the curvature bound, so the task follows the
         # optimizer's own Cartesian path (the paper's pipeline)
-        data, trajectory = plan_weave_task(robot, count=args.count, **shipped_planner_options())
+        data, trajectory = plan_weave_task(robot, count=args.count, progress=_print_progress,
+                                           **shipped_planner_options())
     except (OutputPathError, RenderingUnavailableError, PlanningError, ValueError) as exc:
         return fail("demo", exc)
     stats = trajectory.stats

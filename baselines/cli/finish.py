@@ -9,8 +9,13 @@ plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(..., task="DIR/p
 and ``plan.json``; ``rollout.npz`` (``time_s``, ``pad_tip_world_m`` (T, 3), ``in_contact``,
 ``normal_force_N``, ``on_pass``: true on the passes' stages, and more); ``removal_map.npz``
 (``x_m``, ``y_m`` grid axes in the part's surface frame, ``depth_m`` (ny, nx), ``region_mask``, and
-more); ``removal_map.png``; and ``summary.json`` (flat keys; also written to ``--json``). DIR and
-``--json`` are checked before any work; every file is written atomically. Bad input, an unreachable
+more); ``removal_map.png``; and ``summary.json`` (flat keys; also written to ``--json``).
+
+``--out`` is a new folder, an empty one, or one ``finish`` filled before (it holds the marker
+file ``baselines.output_folder.OUTPUT_MARKER``); another non-empty folder is refused unless
+``--overwrite``. The files are built in a temporary folder beside it and moved into place when
+all are written, so a failed or interrupted run (Ctrl-C: exit 130) leaves ``--out`` as it was.
+Every setting, ``--out`` and ``--json`` are checked before any work. Bad input, an unreachable
 program or a failed solve: one line on stderr, exit 2. A run that stops before the end of the
 path (``termination_reason`` in the summary, e.g. ``joint_limit``): every file is written, one
 line on stderr says where it stopped, exit 1.
@@ -23,7 +28,7 @@ import sys
 import time
 from pathlib import Path
 
-from baselines.cli.common import fail, positive_int
+from baselines.cli.common import fail, positive_int, unit_fraction
 
 PATTERNS = ("raster", "weave")
 SOLVERS = ("pieces", "single")
@@ -31,6 +36,7 @@ SOLVERS = ("pieces", "single")
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from baselines.cli.waypoints import add_part_arguments
+    from baselines.output_folder import OUTPUT_MARKER
     from planners.programs import TURN_SHAPES, RasterPattern
     from planners.robot import ROBOT_URDFS
 
@@ -59,7 +65,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="weave: number of waypoints (default: the weave's 44)")
     p.add_argument("--intervals-per-stage", type=positive_int, default=6,
                    help="collocation intervals per stage (default 6)")
-    p.add_argument("--torque-fraction", type=float, default=0.7,
+    p.add_argument("--torque-fraction", type=unit_fraction, default=0.7,
                    help="usable share of the URDF effort limits (default 0.7)")
     p.add_argument("--solver", default=SOLVERS[0], choices=SOLVERS,
                    help="pieces (default): the program split at its turns, the pieces planned "
@@ -68,72 +74,85 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "fails or the program has no turn to split; single: one problem")
     p.add_argument("--workers", type=positive_int, default=2,
                    help="pieces planned side by side in processes (default 2)")
-    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--out", required=True, type=Path,
+                   help="output folder: new, empty, or one finish made before (it holds "
+                        f"{OUTPUT_MARKER}); built beside it and moved into place at the end")
+    p.add_argument("--overwrite", action="store_true",
+                   help="write into a non-empty folder finish did not make, replacing its files "
+                        "of the same names")
     p.add_argument("--json", type=Path, default=None, help="also write the summary here")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from baselines.cli.waypoints import workpiece_from_args
-    from baselines.files import (
-        OutputPathError,
-        check_output_dir,
-        check_output_path,
-        write_json,
-        write_npy,
-        write_npz,
-    )
+    from baselines.files import OutputPathError, check_output_path, write_json
+    from baselines.output_folder import check_output_folder, staged_output_folder
     from planners.errors import PlanningError
-    from planners.programs import (
-        DEFAULT_WAYPOINT_COUNT,
-        RasterError,
-        RasterPattern,
-        UnreachableWaypointError,
-        raster_waypoints,
-        weave_waypoints,
-    )
+    from planners.programs import RasterError, RasterPattern, UnreachableWaypointError
     from planners.robot import load_robot
 
     t_start = time.perf_counter()
-    try:
-        out = check_output_dir(args.out, what="--out")
+    errors = (OutputPathError, RasterError, UnreachableWaypointError, PlanningError, ValueError)
+    try:  # every setting and output path before the first file
+        check_output_folder(args.out, "finish", args.overwrite)
         if args.json is not None:
             check_output_path(args.json, (".json",), what="--json")
         if args.pattern == "weave" and args.step_over is not None:
             raise ValueError("--step-over applies to --pattern raster only")
+        pattern = (RasterPattern(step_over_m=args.step_over, margin_m=args.margin,
+                                 direction_rad=args.direction, turn=args.turn,
+                                 waypoint_spacing_m=args.waypoint_spacing)
+                   if args.pattern == "raster" else None)
         robot = load_robot(args.robot)
         workpiece = workpiece_from_args(args)
-        print(f"[1/4] {args.pattern} program on {workpiece.name} ...", file=sys.stderr)
-        if args.pattern == "raster":
-            pattern = RasterPattern(step_over_m=args.step_over, margin_m=args.margin,
-                                    direction_rad=args.direction, turn=args.turn,
-                                    waypoint_spacing_m=args.waypoint_spacing)
-            program = raster_waypoints(robot, workpiece, pattern)
-            q = program.q
-            stage_on_pass = program.raster.stage_on_pass()
-            n_passes = program.raster.n_passes
-            step_over = program.raster.step_over_m
-        else:
-            weave = weave_waypoints(robot, args.count or DEFAULT_WAYPOINT_COUNT, workpiece)
-            q, n_passes, step_over = weave.q, 1, float("nan")
-            stage_on_pass = np.ones(len(q) - 1, dtype=bool)
-    except (OutputPathError, RasterError, UnreachableWaypointError, ValueError) as exc:
+    except errors as exc:
         return fail("finish", exc)
+    try:
+        with staged_output_folder(args.out, "finish", args.overwrite) as stage:
+            summary = _finish(args, robot, workpiece, pattern, stage, t_start)
+        if args.json is not None:
+            write_json(args.json, summary)
+    except errors as exc:
+        return fail("finish", exc)
+    print(f"completion {summary['completion_rate']:.0f}, force RMSE on passes "
+          f"{summary['force_rmse_N']:.3f} N, coverage {summary['coverage_fraction']:.3f}, "
+          f"depth CoV {summary['removal_depth_cov']:.3f} ({args.out})")
+    if summary["completion_rate"] < 1.0:
+        print(f"surface-finish finish: the run stopped ({summary['termination_reason']}) at "
+              f"{100.0 * summary['finished_fraction']:.1f} % of the path: the figures cover "
+              "that part only", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _program(args, robot, workpiece, pattern):
+    """The joint waypoints, the pass flag of each stage, the pass count and the step-over."""
+    import numpy as np
+
+    from planners.programs import DEFAULT_WAYPOINT_COUNT, raster_waypoints, weave_waypoints
+
+    print(f"[1/4] {args.pattern} program on {workpiece.name} ...", file=sys.stderr)
+    if pattern is not None:
+        program = raster_waypoints(robot, workpiece, pattern)
+        return (program.q, program.raster.stage_on_pass(), program.raster.n_passes,
+                program.raster.step_over_m)
+    weave = weave_waypoints(robot, args.count or DEFAULT_WAYPOINT_COUNT, workpiece)
+    return weave.q, np.ones(len(weave.q) - 1, dtype=bool), 1, float("nan")
+
+
+def _finish(args, robot, workpiece, pattern, out: Path, t_start: float) -> dict:
+    """Program → plan → run → removal, every file written into ``out`` (the staged folder);
+    returns the summary."""
+    import numpy as np
+
+    from baselines.files import write_json, write_npy, write_npz
+
+    q, stage_on_pass, n_passes, step_over = _program(args, robot, workpiece, pattern)
     print(f"      {len(q)} waypoints, {n_passes} passes, {int(stage_on_pass.sum())} pass "
           f"stages of {len(q) - 1}", file=sys.stderr)
-    out.mkdir(parents=True, exist_ok=True)
     write_npy(out / "waypoints.npy", q)
-
-    try:
-        plan = _plan(args, robot, q, stage_on_pass)
-    except PlanningError as exc:
-        return fail("finish", exc)
-    except KeyboardInterrupt:
-        print("surface-finish finish: interrupted", file=sys.stderr)
-        return 130
-    traj, plan_wall, solver, n_pieces = plan
+    traj, plan_wall, solver, n_pieces = _plan(args, robot, q, stage_on_pass)
     _write_plan(out, robot, traj, q, args.torque_fraction, write_npz, write_json)
     stage_time = np.diff(traj.t_grid[traj.waypoint_index])
     turn_time = float(stage_time[~stage_on_pass].sum())
@@ -148,29 +167,7 @@ def run(args: argparse.Namespace) -> int:
     write_npz(out / "rollout.npz", **{k: v for k, v in rollout.items() if k != "path_error_m"})
 
     print("[4/4] removal map ...", file=sys.stderr)
-    from baselines.plots import removal_figure
-    from surface_finish_env.removal import (
-        RemovalMap,
-        RemovalModel,
-        accumulate_removal,
-        removal_metrics,
-    )
-
-    contact = env.config.contact
-    model = RemovalModel(contact_spot_radius_m=contact.contact_spot_radius_m,
-                         spindle_speed_rad_s=contact.spindle_speed_rad_s)
-    removal = RemovalMap.over(workpiece, model, margin_m=args.margin if args.pattern == "raster"
-                              else 0.0)
-    tips = np.vstack([rollout["start_tip_world_m"][None], rollout["pad_tip_world_m"]])
-    accumulate_removal(removal, workpiece, tips, rollout["normal_force_N"],
-                       rollout["in_contact"], env.dt, progress=True)
-    rm = removal_metrics(removal)
-    write_npz(out / "removal_map.npz", x_m=removal.x_m, y_m=removal.y_m, depth_m=removal.depth_m,
-              region_mask=removal.region_mask, margin_mask=removal.margin_mask,
-              cell_area_m2=removal.cell_area_m2)
-    removal_figure(removal, workpiece, str(out / "removal_map.png"),
-                   workpiece.to_local(tips), title=f"{workpiece.name}: {args.pattern}, "
-                   f"{n_passes} passes, v_d {traj.speed_mps:.3f} m/s")
+    removal, model, rm = _removal(args, env, workpiece, rollout, out, traj.speed_mps, n_passes)
     summary = {
         "n_waypoints": int(len(q)),
         "n_passes": int(n_passes),
@@ -199,17 +196,37 @@ def run(args: argparse.Namespace) -> int:
         "robot": args.robot,
     }
     write_json(out / "summary.json", summary)
-    if args.json is not None:
-        write_json(args.json, summary)
-    print(f"completion {summary['completion_rate']:.0f}, force RMSE on passes "
-          f"{summary['force_rmse_N']:.3f} N, coverage {summary['coverage_fraction']:.3f}, "
-          f"depth CoV {summary['removal_depth_cov']:.3f} ({out})")
-    if summary["completion_rate"] < 1.0:
-        print(f"surface-finish finish: the run stopped ({summary['termination_reason']}) at "
-              f"{100.0 * summary['finished_fraction']:.1f} % of the path: the figures cover "
-              "that part only", file=sys.stderr)
-        return 1
-    return 0
+    return summary
+
+
+def _removal(args, env, workpiece, rollout, out: Path, speed_mps: float, n_passes: int):
+    """The Preston removal map of the run, written to ``out`` with its figure."""
+    import numpy as np
+
+    from baselines.files import write_npz
+    from baselines.plots import removal_figure
+    from surface_finish_env.removal import (
+        RemovalMap,
+        RemovalModel,
+        accumulate_removal,
+        removal_metrics,
+    )
+
+    contact = env.config.contact
+    model = RemovalModel(contact_spot_radius_m=contact.contact_spot_radius_m,
+                         spindle_speed_rad_s=contact.spindle_speed_rad_s)
+    removal = RemovalMap.over(workpiece, model, margin_m=args.margin if args.pattern == "raster"
+                              else 0.0)
+    tips = np.vstack([rollout["start_tip_world_m"][None], rollout["pad_tip_world_m"]])
+    accumulate_removal(removal, workpiece, tips, rollout["normal_force_N"],
+                       rollout["in_contact"], env.dt, progress=True)
+    write_npz(out / "removal_map.npz", x_m=removal.x_m, y_m=removal.y_m, depth_m=removal.depth_m,
+              region_mask=removal.region_mask, margin_mask=removal.margin_mask,
+              cell_area_m2=removal.cell_area_m2)
+    removal_figure(removal, workpiece, str(out / "removal_map.png"),
+                   workpiece.to_local(tips), title=f"{workpiece.name}: {args.pattern}, "
+                   f"{n_passes} passes, v_d {speed_mps:.3f} m/s")
+    return removal, model, removal_metrics(removal)
 
 
 def _plan(args, robot, q, stage_on_pass):
@@ -239,9 +256,9 @@ def _plan(args, robot, q, stage_on_pass):
               file=sys.stderr)
     print(f"[2/4] time-optimal plan: {len(q) - 1} stages x {args.intervals_per_stage} "
           f"intervals, {n_var} variables ...", file=sys.stderr)
-    progress = {"print_level": 5, "print_frequency_iter": 10} if n_var >= 100_000 else None
     traj = plan_time_optimal(robot, q, constant_speed_stages=stage_on_pass,
-                             ipopt_options=progress, **options)
+                             progress=lambda line: print(f"      {line}", file=sys.stderr),
+                             **options)
     return traj, time.perf_counter() - t0, "single", 1
 
 

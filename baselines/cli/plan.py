@@ -3,8 +3,9 @@
 
 Writes the grid solution, dense eq. 12 samples and the arc-length Cartesian path to ``--out``
 (.npz) and an optional JSON summary, each atomically; both paths are checked before the solve.
-Bad input or a failed solve: one line on stderr, exit 2; Ctrl-C: exit 130. The problem's size is
-printed first, and the solver's iteration log every 10 iterations for large problems.
+Bad input or a failed solve: one line on stderr, exit 2; Ctrl-C: exit 130, nothing written. The
+problem's size is printed first, then a progress line (solve, iteration, T_f, elapsed) about
+every second on stderr.
 """
 
 from __future__ import annotations
@@ -13,10 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from baselines.cli.common import fail, positive_int
-
-LARGE_PROBLEM_VARIABLES = 100_000
-"""NLP size from which the solver's progress is printed (every 10 iterations)."""
+from baselines.cli.common import fail, positive_int, unit_fraction
 
 
 def add_parser(subparsers) -> None:
@@ -26,7 +24,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--robot", choices=("ur10", "ur5"), default="ur10")
     parser.add_argument("--waypoints", type=Path, required=True,
                         help="joint waypoints, .npy of shape (N+1, 6) [rad]")
-    parser.add_argument("--torque-fraction", type=float, default=0.7,
+    parser.add_argument("--torque-fraction", type=unit_fraction, default=0.7,
                         help="usable share of the URDF effort limits (default 0.7)")
     parser.add_argument("--intervals-per-stage", type=positive_int, default=10,
                         help="collocation intervals per stage n_p (default 10)")
@@ -49,6 +47,10 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--json", type=Path, default=None, help="summary JSON")
     parser.add_argument("--verbose", action="store_true", help="print IPOPT's log")
     parser.set_defaults(func=run)
+
+
+def _print_progress(line: str) -> None:
+    print(f"  {line}", file=sys.stderr, flush=True)
 
 
 def _tolerance(text: str) -> float | None:
@@ -82,13 +84,12 @@ def run(args: argparse.Namespace) -> int:
                                          args.intervals_per_stage)
         print(f"planning {waypoints.shape[0]} waypoints, {waypoints.shape[0] - 1} stages x "
               f"{args.intervals_per_stage} intervals: {n_variables} variables", file=sys.stderr)
-        progress = ({"print_level": 5, "print_frequency_iter": 10}
-                    if n_variables >= LARGE_PROBLEM_VARIABLES and not args.verbose else None)
         traj = plan_time_optimal(
             robot, waypoints, intervals_per_stage=args.intervals_per_stage,
             torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
             ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
-            jit_cache=not args.no_jit_cache, verbose=args.verbose, ipopt_options=progress)
+            jit_cache=not args.no_jit_cache, verbose=args.verbose,
+            progress=None if args.verbose else _print_progress)
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
         return fail("plan", exc)
