@@ -3,13 +3,15 @@
 Every file the command line writes goes through ``atomic_write``: the bytes go to a temporary
 file in the destination's folder, which then replaces the destination (``os.replace``), so a
 write cut short (a full disk, ``ulimit -f``, Ctrl-C) leaves the previous file intact and never
-a truncated one. ``check_output_path`` runs first, so a missing folder or a wrong suffix is
-named at second 0, not after a solve or a rendered episode.
+a truncated one. ``check_output_path`` and ``check_output_dir`` run first, so a missing folder,
+a wrong suffix or a folder that refuses new files (a read-only mount, /proc, /sys) is named at
+second 0, not after a solve or a rendered episode.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import json
 import math
@@ -30,7 +32,9 @@ class OutputPathError(ValueError):
 
 def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (),
                       what: str = "output") -> Path:
-    """``path`` as a ``Path`` if a file can be written there; ``OutputPathError`` otherwise.
+    """``path`` as a ``Path`` if a file can be written there; ``OutputPathError`` otherwise
+    (a wrong suffix, a folder at ``path``, a missing folder, or a folder that refuses new
+    files: ``check_writable_folder``).
 
     ``suffixes``: the accepted file suffixes (e.g. ``(".npz",)``); the path must end in one of
     them (nothing is appended or renamed silently).
@@ -43,29 +47,74 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (),
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise OutputPathError(f"{what} {p}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise OutputPathError(f"{what} {p}: folder {parent} is not writable")
+    check_writable_folder(parent, what=f"{what} {p}")
     return p
 
 
-def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
-    """``path`` as a ``Path`` if it is or can be made a folder (its parent exists)."""
+def check_output_dir(path: str | Path, what: str = "output folder",
+                     parents: bool = False) -> Path:
+    """``path`` as a ``Path`` if it is or can be made a folder: it is a writable folder, or
+    its parent is one (``parents``: its nearest existing ancestor is, the missing folders
+    between are to be made with ``mkdir(parents=True)``). ``OutputPathError`` otherwise (a
+    file at ``path`` or on the way, a missing parent, a folder that refuses new files)."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise OutputPathError(f"{what} {p} exists and is not a folder")
+    if p.is_dir():
+        check_writable_folder(p, what=f"{what} {p}")
+        return p
     parent = p.parent if str(p.parent) else Path(".")
-    if not p.exists() and not parent.is_dir():
+    if parents:
+        parent = _nearest_existing(p)
+        if not parent.is_dir():
+            raise OutputPathError(f"{what} {p}: {parent} is a file, not a folder")
+    elif not parent.is_dir():
         raise OutputPathError(f"{what} {p}: folder {parent} does not exist")
+    check_writable_folder(parent, what=f"{what} {p}")
     return p
 
 
+def _nearest_existing(path: Path) -> Path:
+    """The first of ``path``'s ancestors (nearest first) that exists; ``.`` at the latest."""
+    for ancestor in path.parents:
+        if ancestor.exists():
+            return ancestor
+    return Path(".")
+
+
+def check_writable_folder(folder: str | Path, what: str = "output folder") -> Path:
+    """``folder`` if a file can be made in it, probed by creating and removing a temporary
+    file there: permission bits cannot tell (root passes ``os.access`` on a read-only file
+    system or bind mount, and /proc or /sys refuse new files whatever the bits say).
+    ``OutputPathError`` naming ``what``, the folder and the cause otherwise."""
+    folder = Path(folder)
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".write-probe.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise OutputPathError(f"{what}: folder {folder} is not writable "
+                              f"({_refusal(exc)})") from exc
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return folder
+
+
+def _refusal(exc: OSError) -> str:
+    """Why a folder refused a new file, in lower case ("read-only file system")."""
+    if exc.errno == errno.ENOENT:  # the folder exists: a pseudo file system (/proc)
+        return "it accepts no new files"
+    return (exc.strerror or str(exc)).lower()
+
+
 def claim_output_dir(out_dir: str | Path, files: tuple[str, ...], holds: str,
-                     overwrite: bool = False) -> Path:
-    """The output folder ``out_dir``, made if needed. One that already holds any of ``files``
-    (an earlier ``holds``, e.g. "a training run") is refused with an ``OutputPathError``
-    unless ``overwrite``, which removes those files first: a new run never mixes with an old
-    one's."""
-    out = check_output_dir(out_dir, what="--out")
+                     overwrite: bool = False, parents: bool = True) -> Path:
+    """The output folder ``out_dir``, made if needed (``parents``: with its missing parent
+    folders, as long as the nearest existing one is writable). One that already holds any of
+    ``files`` (an earlier ``holds``, e.g. "a training run") is refused with an
+    ``OutputPathError`` unless ``overwrite``, which removes those files first: a new run
+    never mixes with an old one's. ``OutputPathError`` too where ``check_output_dir``
+    refuses the folder."""
+    out = check_output_dir(out_dir, what="--out", parents=parents)
     present = [name for name in files if (out / name).exists()]
     if present and not overwrite:
         raise OutputPathError(f"--out {out} already holds {holds} ({', '.join(present)}); pass "
@@ -73,7 +122,11 @@ def claim_output_dir(out_dir: str | Path, files: tuple[str, ...], holds: str,
     for name in present:
         path = out / name
         shutil.rmtree(path) if path.is_dir() else path.unlink()
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=parents, exist_ok=True)
+    except OSError as exc:
+        raise OutputPathError(f"--out {out}: cannot make the folder "
+                              f"({_refusal(exc)})") from exc
     return out
 
 

@@ -19,7 +19,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from baselines.files import OutputPathError
+from baselines.files import OutputPathError, check_writable_folder
 
 OUTPUT_MARKER = ".surface-finish-output"
 """File that marks a folder as made by a surface-finish command (its text: the command)."""
@@ -35,7 +35,7 @@ def check_output_folder(path: str | Path, command: str, overwrite: bool = False)
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise OutputPathError(f"--out {target}: folder {parent} does not exist")
-    _probe_writable(parent, target)
+    check_writable_folder(parent, what=f"--out {target}")  # a real write (root, /proc)
     if target.is_dir() and any(target.iterdir()) and not overwrite \
             and not _made_by(target, command):
         raise OutputPathError(
@@ -88,18 +88,6 @@ def _made_by(folder: Path, command: str) -> bool:
         return marker.is_file() and marker.read_text().strip() == f"surface-finish {command}"
     except OSError:
         return False
-
-
-def _probe_writable(parent: Path, target: Path) -> None:
-    """Create and remove a file in ``parent`` (root passes ``os.access`` on a read-only
-    file system; a real write does not)."""
-    try:
-        fd, probe = tempfile.mkstemp(prefix=f".{target.name}.probe-", dir=parent)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise OutputPathError(f"--out {target}: folder {parent} is not writable "
-                              f"({exc.strerror or exc})") from exc
 
 
 @contextlib.contextmanager

@@ -53,20 +53,36 @@ def _nonnegative(owner: object, *names: str) -> None:
             raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
 
 
-def per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
-    """A bound given as one number for all three axes or one per axis, as (3,) >= 0."""
+def as_numbers(name: str, value: Any, expects: str) -> np.ndarray:
+    """``value`` as a float array; ``ValueError`` naming ``name`` and what it ``expects`` if
+    it is text (a string is no sequence of numbers here, "0.8 0 0" nor "0.8") or holds
+    anything but numbers."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be {expects}, got the string {value!r}")
     try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+        return np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a number or one per axis, got {value!r}") from exc
+        raise ValueError(f"{name} must be {expects}, got {value!r}") from exc
+
+
+def per_axis(name: str, value: float | tuple[float, float, float]) -> np.ndarray:
+    """A bound given as one number for all three axes or one per axis, as (3,) >= 0;
+    ``ValueError`` naming ``name`` otherwise."""
+    expects = "a number or one per axis"
+    arr = as_numbers(name, value, expects)
+    try:
+        arr = np.broadcast_to(arr, (3,)).copy()
+    except ValueError as exc:
+        raise ValueError(f"{name} must be {expects}, got {value!r}") from exc
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0.0)):
         raise ValueError(f"{name} must be >= 0 (a number or one per axis), got {value!r}")
     return arr
 
 
 def value_range(name: str, value: float | tuple[float, float]) -> tuple[float, float]:
-    """A non-negative value or (low, high) range as (low, high): a number v means [v, v]."""
-    arr = np.asarray(value, dtype=float).reshape(-1)
+    """A non-negative value or (low, high) range as (low, high): a number v means [v, v];
+    ``ValueError`` naming ``name`` otherwise."""
+    arr = as_numbers(name, value, "v >= 0 or (low, high) with 0 <= low <= high").reshape(-1)
     if arr.size == 1:
         arr = np.array([arr[0], arr[0]])
     if arr.size != 2 or not np.all(np.isfinite(arr)) or arr[0] < 0.0 or arr[0] > arr[1]:
@@ -76,13 +92,26 @@ def value_range(name: str, value: float | tuple[float, float]) -> tuple[float, f
 
 
 def bias_range(value: float | tuple[float, float]) -> tuple[float, float]:
-    """``force_bias_N`` as (low, high): b means [-b, b]."""
-    arr = np.asarray(value, dtype=float).reshape(-1)
+    """``force_bias_N`` as (low, high): b means [-b, b]; ``ValueError`` naming it otherwise."""
+    arr = as_numbers("force_bias_N", value, "b >= 0 or (low, high)").reshape(-1)
     if arr.size == 1:
         arr = np.array([-abs(arr[0]), abs(arr[0])])
     if arr.size != 2 or not np.all(np.isfinite(arr)) or arr[0] > arr[1]:
         raise ValueError(f"force_bias_N must be b >= 0 or (low, high), got {value!r}")
     return float(arr[0]), float(arr[1])
+
+
+PLACEMENT_EXPECTS = ("3 (x y z [m]) or 6 (x y z [m] rx ry rz [rad]) finite numbers in a "
+                     "sequence")
+"""What ``placement`` holds, for its error messages."""
+
+
+def check_placement(placement: Any) -> None:
+    """``ValueError`` naming ``placement`` unless it is a sequence of 3 or 6 finite numbers
+    (a string, "0.8 0 0", is not)."""
+    values = as_numbers("placement", placement, PLACEMENT_EXPECTS)
+    if values.ndim != 1 or values.size not in (3, 6) or not np.all(np.isfinite(values)):
+        raise ValueError(f"placement must be {PLACEMENT_EXPECTS}, got {placement!r}")
 
 
 @dataclass(frozen=True)
@@ -113,6 +142,10 @@ class SetupConfig:
             raise ValueError(f"unknown robot {self.robot!r}; valid robots: {sorted(ROBOT_URDFS)}")
         if self.units not in ("m", "mm"):
             raise ValueError(f"units must be 'm' or 'mm', got {self.units!r}")
+        if self.placement is not None:
+            check_placement(self.placement)
+        as_numbers("approach", self.approach,
+                "a sequence of 3 numbers (a direction in the part frame)")
         if isinstance(self.task, str) and self.task not in TASKS \
                 and not self.task.endswith(".npz"):
             raise ValueError(f"unknown task {self.task!r}; valid tasks: {list(TASKS)}, a saved "
@@ -193,7 +226,9 @@ class RandomizationConfig:
         per_axis("registration_translation_m", self.registration_translation_m)
         per_axis("registration_rotation_rad", self.registration_rotation_rad)
         if self.pad_stiffness_range_N_per_m is not None:
-            lo, hi = (float(v) for v in self.pad_stiffness_range_N_per_m)
+            pad = as_numbers("pad_stiffness_range_N_per_m", self.pad_stiffness_range_N_per_m,
+                          "(low, high) [N/m]").reshape(-1)
+            lo, hi = (float(v) for v in pad) if pad.size == 2 else (math.nan, math.nan)
             if not (0.0 < lo <= hi and math.isfinite(hi)):
                 raise ValueError("pad_stiffness_range_N_per_m must be (low, high) with "
                                  f"0 < low <= high, got {self.pad_stiffness_range_N_per_m}")

@@ -70,6 +70,34 @@ del _start, _name, _size
 ACTION_SIZE = 6
 """Joint velocity commands, one per arm joint."""
 
+
+def checked_action(action: Any) -> np.ndarray:
+    """``action`` as a (``ACTION_SIZE``,) float array (a single row or column of that size
+    too); ``ValueError`` naming the expected shape and the shape or value it got. NaN is
+    ``step``'s own error."""
+    try:
+        array = np.asarray(action, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"action must be {ACTION_SIZE} numbers, shape ({ACTION_SIZE},), "
+                         f"got {action!r}") from exc
+    if array.squeeze().shape != (ACTION_SIZE,):
+        raise ValueError(f"action must have shape ({ACTION_SIZE},) (a joint velocity command "
+                         f"per arm joint), got shape {array.shape}")
+    return array.reshape(ACTION_SIZE)
+
+
+def checked_config(config: Any) -> EnvConfig:
+    """``config``, or the default ``EnvConfig()`` for None; ``TypeError`` naming ``config``
+    and ``EnvConfig`` for anything else (a string, a dict: give fields as keywords)."""
+    if config is None:
+        return EnvConfig()
+    if not isinstance(config, EnvConfig):
+        raise TypeError(f"config must be an EnvConfig (or None for the defaults), got "
+                        f"{type(config).__name__} {config!r}; give single fields as keyword "
+                        "arguments")
+    return config
+
+
 REWARD_TERMS = ("force", "path", "speed", "alignment", "smoothness", "removal_uniformity")
 TERMINATION_REASONS = (
     "path_completed", "path_end_uncovered", "left_path", "excessive_force", "lost_contact",
@@ -175,7 +203,7 @@ class SurfaceFinishEnv(gym.Env):
         camera_name: str = "overview",
         **overrides: Any,
     ) -> None:
-        config = (EnvConfig() if config is None else config).with_overrides(**overrides)
+        config = checked_config(config).with_overrides(**overrides)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not supported; valid: "
                              f"{[None, *self.metadata['render_modes']]}")
@@ -304,7 +332,7 @@ class SurfaceFinishEnv(gym.Env):
     def step(self, action: np.ndarray):
         if self._s_bar is None:
             raise ResetNeeded("call reset() before step()")
-        action = np.asarray(action, dtype=float).reshape(ACTION_SIZE)
+        action = checked_action(action)
         if not np.all(np.isfinite(action)):
             raise ValueError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)

@@ -71,15 +71,27 @@ def test_the_check_sees_a_cycle(monkeypatch, tmp_path):
         test_no_import_cycle_inside_a_package("baselines")
 
 
+def _project_files() -> list[Path]:
+    """The repository's files: tracked, or new and not ignored (virtualenvs, caches and
+    build outputs are ignored, whatever their names); without git, a walk that skips them."""
+    import subprocess
+
+    try:
+        listed = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+                                cwd=ROOT, capture_output=True, text=True, check=True).stdout
+        return [ROOT / line for line in listed.splitlines() if (ROOT / line).is_file()]
+    except (OSError, subprocess.CalledProcessError):
+        return [f for f in ROOT.rglob("*") if f.is_file() and not any(
+            p.startswith((".git", ".venv")) or p in ("__pycache__", "node_modules")
+            or p.endswith(".egg-info") for p in f.relative_to(ROOT).parts)]
+
+
 def test_no_file_cites_a_file_outside_the_project():
     """The project is self-contained: nothing refers to the shared reference folder or to
     documents that are not in the repository."""
     outside = ("EQUATIONS.md", "DEVELOPERS.md", "../shared", "/shared/")
     offenders = []
-    for file in ROOT.rglob("*"):
-        if not file.is_file() or any(p in (".git", ".venv", "__pycache__", "node_modules")
-                                     or p.endswith(".egg-info") for p in file.parts):
-            continue
+    for file in _project_files():
         if file.suffix not in (".py", ".md", ".toml", ".txt", ".cfg", ".yml", ".yaml", "") \
                 or file == Path(__file__).resolve():
             continue

@@ -38,6 +38,14 @@ def positive_int(text: str) -> int:
     return value
 
 
+def check_seed(seed: int, flag: str) -> None:
+    """``ValueError`` naming ``flag`` unless ``seed`` >= 0: episodes are seeded through
+    numpy's ``SeedSequence``, which refuses negative seeds."""
+    if seed < 0:
+        raise ValueError(f"{flag} must be >= 0 (numpy's SeedSequence takes no negative "
+                         f"seed), got {seed}")
+
+
 def unit_fraction(text: str) -> float:
     """An argparse type: a share in (0, 1], e.g. of the URDF effort limits."""
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from baselines.cli.common import choices_text, fail, positive_int
+from baselines.cli.common import check_seed, choices_text, fail, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.episodes < 1:
             raise ValueError("--episodes must be >= 1")
+        check_seed(args.seed, "--seed")
         if args.address is not None:
             from baselines.sweep import check_address, check_ray
 
@@ -79,7 +80,10 @@ def run(args: argparse.Namespace) -> int:
     except (PolicyLoadError, OutputPathError, RenderingUnavailableError, ValueError,
             ImportError) as exc:  # ImportError: the scale extra (Ray) is missing
         return fail("evaluate", exc)
-    return _evaluate(args, env, policy, VIDEO_FPS)
+    try:
+        return _evaluate(args, env, policy, VIDEO_FPS)
+    except OutputPathError as exc:  # a write that failed after the checks (a full disk)
+        return fail("evaluate", exc)
 
 
 def _evaluate(args: argparse.Namespace, env, policy, fps: float) -> int:

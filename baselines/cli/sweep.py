@@ -75,6 +75,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from baselines.cli.common import check_seed
     from baselines.files import OutputPathError
     from baselines.residual import ResidualSettings
     from baselines.sweep import (
@@ -88,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
     from baselines.training import TrainingSettings
 
     try:
+        for seed in args.seeds:
+            check_seed(seed, "--seeds")
+        check_seed(args.heldout_seed, "--heldout-seed")
         check_ray()
         extra = {}
         if args.baselines:

@@ -73,11 +73,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from baselines.cli.common import check_seed
     from baselines.files import OutputPathError
     from baselines.residual import ResidualSettings
     from baselines.training import TrainingSettings, prepare_output_dir, train
 
     try:
+        check_seed(args.seed, "--seed")
         settings = TrainingSettings(
             algo=args.algo, scenario=args.scenario, timesteps=args.timesteps,
             n_envs=args.n_envs, seed=args.seed, robot=args.robot, workpiece=args.workpiece,
@@ -96,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
             from baselines.training import check_tensorboard
 
             check_tensorboard()
-        prepare_output_dir(args.out, overwrite=args.overwrite)
+        prepare_output_dir(args.out, overwrite=args.overwrite)  # missing parents are made
     except (ValueError, OutputPathError) as exc:
         return fail("train", exc)
     result = train(settings, residual, args.out)

@@ -66,7 +66,10 @@ def run(args: argparse.Namespace) -> int:
         waypoints = weave_waypoints(robot, args.count, workpiece)
     except (UnreachableWaypointError, OutputPathError, ValueError) as exc:
         return fail("waypoints", exc)
-    write_npy(args.out, waypoints.q)
+    try:
+        write_npy(args.out, waypoints.q)
+    except OutputPathError as exc:  # the folder was writable at the check, not now
+        return fail("waypoints", exc)
     length = float(np.linalg.norm(np.diff(waypoints.path.points_world, axis=0), axis=1).sum())
     print(f"{len(waypoints.q)} waypoints for {args.robot} on {workpiece.name} -> {args.out} "
           f"(path chord length {length:.3f} m, max IK residual "

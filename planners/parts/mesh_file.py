@@ -45,35 +45,101 @@ class MeshData:
     boundary_edges: int
 
 
+STL_HEADER_BYTES = 84
+"""A binary STL's header: 80 free bytes, then the triangle count (uint32, little endian)."""
+
+STL_TRIANGLE_BYTES = 50
+"""A binary STL's record per triangle: normal, three vertices (float32) and a uint16."""
+
+
 def read_geometry(path: str | Path):
     """What trimesh reads from ``path``: a ``trimesh.Trimesh`` (scenes concatenated) or a
-    ``trimesh.PointCloud``; named errors for a missing, empty or unparsable file."""
+    ``trimesh.PointCloud``; named errors for a missing, empty, truncated or unparsable file
+    (``UnreadableWorkpieceFileError``) and for NaN or infinite vertices
+    (``NonFiniteDataError``: checked before trimesh's processing, which would drop them)."""
     import trimesh  # ~1-4 s to import: only when a mesh is read
 
     path = existing_file(path)
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
         raise UnsupportedFormatError(path, f"not a mesh file; mesh suffixes: {MESH_SUFFIXES}")
-    try:
-        loaded = trimesh.load(str(path), file_type=suffix[1:], process=True)
-    except Exception as error:  # trimesh's parsers raise anything on a malformed file
-        raise UnreadableWorkpieceFileError(
-            path, f"cannot parse as {suffix[1:].upper()} ({type(error).__name__}: {error})") \
-            from error
+    if suffix == ".stl":
+        check_stl_layout(path)
+    loaded = _parse(path, suffix)
     if isinstance(loaded, trimesh.Scene):
         geometries = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)
                       and len(g.faces) > 0]
         if not geometries:
             raise EmptyWorkpieceFileError(path, f"no triangle could be read from the "
                                                 f"{suffix[1:].upper()} file")
-        loaded = trimesh.util.concatenate(geometries)
+        for geometry in geometries:
+            check_finite_vertices(geometry.vertices, path)
+        loaded = trimesh.util.concatenate([g.process() for g in geometries])
     if isinstance(loaded, trimesh.PointCloud):
         if len(loaded.vertices) == 0:
             raise EmptyWorkpieceFileError(path, "the file holds no vertex")
         return loaded
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise EmptyWorkpieceFileError(path, "the file holds no triangle")
-    return loaded
+    check_finite_vertices(loaded.vertices, path)
+    return loaded.process()
+
+
+def _parse(path: Path, suffix: str):
+    """trimesh's unprocessed reading of ``path`` (vertices as in the file);
+    ``UnreadableWorkpieceFileError`` naming the parser's complaint."""
+    import trimesh
+
+    try:
+        return trimesh.load(str(path), file_type=suffix[1:], process=False)
+    except Exception as error:  # trimesh's parsers raise anything on a malformed file
+        raise UnreadableWorkpieceFileError(
+            path, f"cannot parse as {suffix[1:].upper()}: the file is truncated or corrupt "
+                  f"({type(error).__name__}: {error})") from error
+
+
+def check_finite_vertices(vertices, path: str | Path) -> None:
+    """``NonFiniteDataError`` naming ``path`` if any of ``vertices`` (V, 3) is NaN or
+    infinite."""
+    vertices = np.asarray(vertices, dtype=float)
+    bad = ~np.isfinite(vertices).all(axis=1)
+    if bad.any():
+        raise NonFiniteDataError(path, f"{int(bad.sum())} of {len(vertices)} vertices are NaN "
+                                       f"or infinite (the first is vertex "
+                                       f"{int(np.flatnonzero(bad)[0])})")
+
+
+def check_stl_layout(path: Path) -> None:
+    """``UnreadableWorkpieceFileError`` if ``path`` is a binary STL whose length is not the
+    one its header's triangle count gives, or an ASCII STL with no ``endsolid`` (a file cut
+    short or corrupt); trimesh would read either as an empty mesh or fail on a reshape."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(1024)
+        if _is_ascii_stl(head):
+            if b"endsolid" not in (head + f.read()).lower():
+                raise UnreadableWorkpieceFileError(
+                    path, "truncated or corrupt ASCII STL: no endsolid line ends its last "
+                          "solid")
+            return
+    if size < STL_HEADER_BYTES:
+        raise UnreadableWorkpieceFileError(
+            path, f"truncated or corrupt binary STL: {size} bytes, shorter than the "
+                  f"{STL_HEADER_BYTES}-byte header")
+    count = int.from_bytes(head[STL_HEADER_BYTES - 4:STL_HEADER_BYTES], "little")
+    expected = STL_HEADER_BYTES + STL_TRIANGLE_BYTES * count
+    if size != expected:
+        raise UnreadableWorkpieceFileError(
+            path, f"truncated or corrupt binary STL: its header announces {count} triangles "
+                  f"({expected} bytes) but the file has {size} bytes")
+
+
+def _is_ascii_stl(head: bytes) -> bool:
+    """Whether a file whose first bytes are ``head`` reads as an ASCII STL: it starts with
+    ``solid`` and ``head`` is plain text (a binary STL's header may start with ``solid`` too,
+    its records are not text)."""
+    text = all(32 <= byte < 127 or byte in b"\t\n\r\f\v" for byte in head)
+    return head.lstrip()[:5].lower() == b"solid" and text
 
 
 def check_mesh(mesh, path: str | Path, scale: float, solid: bool | None = None) -> MeshData:
