@@ -15,7 +15,8 @@ import sys
 
 from baselines.video import select_gl_backend
 
-SUBCOMMANDS = ("waypoints", "plan", "finish", "bench", "evaluate", "demo", "train", "sweep")
+SUBCOMMANDS = ("waypoints", "plan", "export", "finish", "bench", "evaluate", "demo", "train",
+               "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

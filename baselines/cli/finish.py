@@ -9,7 +9,10 @@ plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(..., task="DIR/p
 and ``plan.json``; ``rollout.npz`` (``time_s``, ``pad_tip_world_m`` (T, 3), ``in_contact``,
 ``normal_force_N``, ``on_pass``: true on the passes' stages, and more); ``removal_map.npz``
 (``x_m``, ``y_m`` grid axes in the part's surface frame, ``depth_m`` (ny, nx), ``region_mask``, and
-more); ``removal_map.png``; and ``summary.json`` (flat keys; also written to ``--json``).
+more); ``removal_map.png``; ``trajectory.csv`` (``time_s,q1_rad,…,q6_rad``, one row per control
+period, 1/125 s) and ``program.script``, a URScript program that plays it back with ``servoj``
+inside ``force_mode`` (``baselines.robot_program``); and ``summary.json`` (flat keys; also
+written to ``--json``).
 
 ``--out`` is a new folder, an empty one, or one ``finish`` filled before (it holds the marker
 file ``baselines.output_folder.OUTPUT_MARKER``); another non-empty folder is refused unless
@@ -154,6 +157,7 @@ def _finish(args, robot, workpiece, pattern, out: Path, t_start: float) -> dict:
     write_npy(out / "waypoints.npy", q)
     traj, plan_wall, solver, n_pieces = _plan(args, robot, q, stage_on_pass)
     _write_plan(out, robot, traj, q, args.torque_fraction, write_npz, write_json)
+    write_robot_program(out, traj, args.robot, workpiece.name)
     stage_time = np.diff(traj.t_grid[traj.waypoint_index])
     turn_time = float(stage_time[~stage_on_pass].sum())
     print(f"      v_d = {traj.speed_mps:.4f} m/s on the passes, T = {traj.duration_s:.2f} s "
@@ -197,6 +201,20 @@ def _finish(args, robot, workpiece, pattern, out: Path, t_start: float) -> dict:
     }
     write_json(out / "summary.json", summary)
     return summary
+
+
+def write_robot_program(out: Path, traj, robot: str, name: str) -> None:
+    """``trajectory.csv`` and ``program.script`` (URScript) of the plan, at the env's control
+    period and force setpoint (``baselines.robot_program``)."""
+    from baselines.files import write_text
+    from baselines.robot_program import joint_program_csv, sample_joint_program, urscript_program
+    from surface_finish_env.config import SetupConfig
+
+    setup = SetupConfig()
+    program = sample_joint_program(traj, 1.0 / setup.control_rate_hz)
+    write_text(out / "trajectory.csv", joint_program_csv(program))
+    write_text(out / "program.script", urscript_program(
+        program, setup.force_target_N, name=name, robot=robot, speed_mps=traj.speed_mps))
 
 
 def _removal(args, env, workpiece, rollout, out: Path, speed_mps: float, n_passes: int):
@@ -270,7 +288,8 @@ def _write_plan(out: Path, robot, traj, q, torque_fraction, write_npz, write_jso
     dense = traj.sample(traj.dense_times(10))
     write_npz(
         out / "plan.npz", t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
-        qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, waypoint_index=traj.waypoint_index,
+        qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, q_mid=traj.q_mid, qd_mid=traj.qd_mid,
+        qdd_mid=traj.qdd_mid, waypoint_index=traj.waypoint_index,
         speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
         qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points,
         robot=robot.name, speed_mps=traj.speed_mps, trajectory_points_world=points,

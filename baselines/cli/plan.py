@@ -123,9 +123,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         write_npz(
             args.out, t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
-            qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, waypoint_index=traj.waypoint_index,
+            qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, q_mid=traj.q_mid,
+            qd_mid=traj.qd_mid, qdd_mid=traj.qdd_mid, waypoint_index=traj.waypoint_index,
             speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
-            qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points)
+            qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points,
+            robot=args.robot, speed_mps=traj.speed_mps)
         if args.json is not None:
             write_json(args.json, summary)
     except OutputPathError as exc:
