@@ -232,7 +232,9 @@ def sweep_trial(config: dict[str, Any], settings: SweepSettings) -> None:
     })
 
 
-def _connect(address: str | None) -> None:
+def connect_ray(address: str | None) -> None:
+    """Join the Ray cluster at ``address`` (``None``: a new local Ray); ``RayAddressError``
+    naming the address where that fails."""
     import ray
 
     kwargs = {"include_dashboard": False, "configure_logging": False, "log_to_driver": True}
@@ -256,7 +258,7 @@ def run_sweep(settings: SweepSettings) -> dict[str, Any]:
     import ray
     from ray import tune
 
-    _connect(settings.address)
+    connect_ray(settings.address)
     t0 = time.perf_counter()
     try:
         trainable = tune.with_resources(tune.with_parameters(sweep_trial, settings=settings),
@@ -500,7 +502,7 @@ def evaluate_episodes_ray(factory: Any, episodes: int = 1, seed: int = 0, worker
     import ray
     from ray.util import ActorPool
 
-    _connect(address)
+    connect_ray(address)
     try:
         results = []
         if remote_seeds:

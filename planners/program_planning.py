@@ -14,8 +14,8 @@ every piece), the pieces are coupled only through v_d:
 2. v_d = min_c v_c, and the pieces planned faster are planned again with v_d bounded by it
    (``speed_limit_mps``; minimum time puts v_d on the bound), each from its previous solution
    slowed down to it, with that solve's multipliers and lazy rows (``initial_trajectory``:
-   the blade raster's 128 waypoints take 1919 iterations in all against 2677 from the slowed
-   solution alone), until all agree within ``_SPEED_RTOL``;
+   fewer iterations than from the slowed solution alone; measured: docs/planner.md,
+   "Adopted"), until all agree within ``_SPEED_RTOL``;
 3. the pieces are joined at their shared rest nodes.
 
 Every piece holds the tool to its pieces of the whole program's waypoint curve
@@ -24,9 +24,10 @@ over the whole program: it is a feasible point of that problem, with rest impose
 split waypoints (the pieces agree on v_d within ``_SPEED_RTOL``). Its v_d is therefore at most
 the single problem's global optimum and its T_f at least that, by the time the tool takes to
 stop and restart in each split turn. IPOPT finds local optima of this nonconvex problem, and
-on the blade rasters measured the pieces' v_d is the higher one
-(``benchmarks/bench_planner.py --programs``; ``tests/test_program_planning.py``: 0.2756
-against 0.2270 m/s). The cost is linear in the program's length by construction.
+on the blade rasters the pieces' v_d is the higher one (``tests/test_program_planning.py``
+compares the two; figures: docs/planner.md, "Planning in pieces",
+``benchmarks/bench_planner.py --programs``). The cost is linear in the program's length by
+construction.
 """
 
 from __future__ import annotations
@@ -103,6 +104,7 @@ def plan_program_in_pieces(
     constant_speed_stages: Sequence[bool] | np.ndarray,
     *,
     workers: int = 2,
+    executor: concurrent.futures.Executor | None = None,
     pieces: ProgramPieces | None = None,
     intervals_per_stage: int = 10,
     progress: Callable[[str], None] | None = None,
@@ -110,7 +112,10 @@ def plan_program_in_pieces(
 ) -> OptimalTrajectory:
     """Minimum-time trajectory of a program (waypoints (N+1, nq) [rad], one constant-speed
     flag per stage) planned piece by piece (module docstring), ``workers`` pieces at a time in
-    processes (1: in this process); ``progress`` receives a line per planned piece.
+    processes (1: in this process), or as tasks of ``executor`` where one is given (any
+    ``concurrent.futures.Executor``, e.g. Ray tasks on a cluster: ``workers`` is then unused;
+    the pieces and their rounds are the same, so is the plan); ``progress`` receives a line
+    per planned piece.
     ``planner_options`` go to every ``plan_time_optimal``
     call (not ``constant_speed_stages``, ``speed_limit_mps``, ``initial_trajectory``,
     ``tool_curve``: set per piece; ``speed_band_edges`` is ``False`` unless given).
@@ -153,7 +158,8 @@ def plan_program_in_pieces(
                  tool_curve=_curve_pieces(curve, a, b), intervals_per_stage=intervals_per_stage,
                  **options) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
-    with _pool(workers, len(jobs)) as pool:
+    with (_pool(workers, len(jobs)) if executor is None
+          else contextlib.nullcontext(executor)) as pool:
         failed: dict[int, PlanningError] = {}
         final = _run(pool, robot, jobs, list(range(len(jobs))), progress, "free", failed)
         all_solves = [t for t in final if t is not None]

@@ -241,3 +241,23 @@ def test_worker_processes_give_the_same_plan(robot, program, planned):
     # a progress line per planned piece: every piece once, the faster ones again
     assert pieces.n_pieces <= len(lines) < 2 * pieces.n_pieces
     assert all(line.startswith("piece ") and "iterations" in line for line in lines)
+
+
+@pytest.mark.slow
+def test_ray_tasks_give_the_same_plan(robot, program, planned):
+    """The pieces as Ray tasks on a local Ray (the executor ``finish --address`` builds): the
+    same IPOPT runs as in this process, so the same plan."""
+    pytest.importorskip("ray")
+    from baselines.ray_tasks import RayTaskExecutor
+
+    joined, _, pieces, flags = planned
+    executor = RayTaskExecutor("local", num_cpus_per_task=1.0)
+    try:
+        on_ray = plan_program_in_pieces(robot, program.q, flags, pieces=pieces,
+                                        executor=executor, intervals_per_stage=N_INTERVALS,
+                                        between_knots=False)
+    finally:
+        executor.shutdown()
+    assert on_ray.speed_mps == pytest.approx(joined.speed_mps, rel=1e-12)
+    np.testing.assert_allclose(on_ray.q_grid, joined.q_grid, atol=1e-12)
+    assert on_ray.stats.iterations == joined.stats.iterations

@@ -77,6 +77,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "fails or the program has no turn to split; single: one problem")
     p.add_argument("--workers", type=positive_int, default=2,
                    help="pieces planned side by side in processes (default 2)")
+    p.add_argument("--address", default=None, metavar="ADDRESS",
+                   help="plan the pieces as Ray tasks on this cluster (auto | HOST:PORT | "
+                        "ray://HOST:PORT | local; pip install -e \".[scale]\"), the same plan "
+                        "as the local processes; default: local processes (--workers)")
     p.add_argument("--out", required=True, type=Path,
                    help="output folder: new, empty, or one finish made before (it holds "
                         f"{OUTPUT_MARKER}); built beside it and moved into place at the end")
@@ -103,6 +107,14 @@ def run(args: argparse.Namespace) -> int:
             check_output_path(args.json, (".json",), what="--json")
         if args.pattern == "weave" and args.step_over is not None:
             raise ValueError("--step-over applies to --pattern raster only")
+        if args.address is not None:  # Ray installed, the address well-formed
+            from baselines.sweep import ScaleExtraMissingError, check_address, check_ray
+
+            try:
+                check_ray()
+            except ScaleExtraMissingError as exc:
+                raise ValueError(f"--address: {exc}") from exc
+            check_address(args.address)
         pattern = (RasterPattern(step_over_m=args.step_over, margin_m=args.margin,
                                  direction_rad=args.direction, turn=args.turn,
                                  waypoint_spacing_m=args.waypoint_spacing)
@@ -260,15 +272,25 @@ def _plan(args, robot, q, stage_on_pass):
     if args.solver == "pieces" and pieces.n_pieces >= 2:
         print(f"[2/4] time-optimal plan in {pieces.n_pieces} pieces (split at the turns): "
               f"{len(q) - 1} stages x {args.intervals_per_stage} intervals, {n_var} variables "
-              f"in all, {args.workers} at a time ...", file=sys.stderr)
+              f"in all, " + (f"{args.workers} at a time" if args.address is None
+                             else f"as Ray tasks at {args.address}") + " ...", file=sys.stderr)
+        executor = None
+        if args.address is not None:
+            from baselines.ray_tasks import RayTaskExecutor
+
+            executor = RayTaskExecutor(args.address)
         try:
             traj = plan_program_in_pieces(
-                robot, q, stage_on_pass, workers=args.workers, pieces=pieces,
-                progress=lambda line: print(f"      {line}", file=sys.stderr), **options)
+                robot, q, stage_on_pass, workers=args.workers, executor=executor,
+                pieces=pieces, progress=lambda line: print(f"      {line}", file=sys.stderr),
+                **options)
             return traj, time.perf_counter() - t0, "pieces", pieces.n_pieces
         except PlanningError as exc:
             print(f"      warning: planning in pieces failed ({exc}); planning the program as "
                   f"one problem", file=sys.stderr)
+        finally:
+            if executor is not None:
+                executor.shutdown()
     elif args.solver == "pieces":
         print("      the program has no turn to split it at: planned as one problem",
               file=sys.stderr)
