@@ -107,8 +107,8 @@ class ResidualSettings:
         "doc": "base controller: reference | naive"})
     force_scale_N: float = field(default=2.0, metadata={
         "doc": "force setpoint offset at full residual [N]"})
-    # at 0.1 s the policy's step-to-step changes became force ripple (bench_residual, SAC:
-    # -28 % force RMSE at 0.1 s and gamma 0.98, -32 % at 0.5 s and 0.98, -44 % at 0.3 s, 0.99)
+    # at 0.1 s the policy's step-to-step changes became force ripple; 0.3 s with gamma 0.99
+    # did best (measured: docs/residual.md, "Figures formerly in the code", bench_residual.py)
     force_offset_time_constant_s: float = field(default=0.3, metadata={
         "doc": "low-pass of the force offset towards the agent's target [s]"})
     normal_scale_mps: float = field(default=0.0, metadata={

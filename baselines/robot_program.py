@@ -174,3 +174,19 @@ def urscript_program(program: JointProgram, force_target_N: float, *, name: str 
 
 def _joints(q: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:.9f}" for v in q) + "]"
+
+
+def write_robot_program(folder: Path, trajectory: SampledTrajectory, robot: str,
+                        name: str) -> None:
+    """``trajectory.csv`` and ``program.script`` (URScript) of ``trajectory`` in ``folder``,
+    at the env's control period and force setpoint (``SetupConfig``'s defaults), each
+    written atomically."""
+    from baselines.files import write_text
+    from surface_finish_env.config import SetupConfig
+
+    setup = SetupConfig()
+    program = sample_joint_program(trajectory, 1.0 / setup.control_rate_hz)
+    write_text(Path(folder) / "trajectory.csv", joint_program_csv(program))
+    write_text(Path(folder) / "program.script", urscript_program(
+        program, setup.force_target_N, name=name, robot=robot,
+        speed_mps=float(getattr(trajectory, "speed_mps", float("nan")))))

@@ -179,8 +179,9 @@ def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
         pattern(jac.sparsity()), pattern(hess.sparsity()))
 
 
-# -O0: on the 44-waypoint UR10 problem -O1 saves 0.3 s of the ~4 s solve and costs 1.9 s more
-# compilation (0.9 s at -O0) on a cold cache; -O2 compiles longer still (measured)
+# -O0: -O1 saves less solve time than it adds compilation on a cold cache, and -O2 compiles
+# longer still (measured: docs/planner.md, "Tried, not adopted" and "Figures formerly in the
+# code")
 _COMPILE_FLAGS = ("-O0", "-fPIC", "-shared")
 
 

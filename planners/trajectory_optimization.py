@@ -33,22 +33,25 @@ Formulation (choices where the paper is ambiguous are parameters of ``plan_time_
   length free, and the minimum-time solution redistributes length between stages (up to 3 %
   longer on the stages whose joint motion is hardest, shorter on the others: the same v_d then
   buys those joints more time) with a corner at every waypoint where a detour starts or ends:
-  curvature ~190 1/m against 6.2 1/m for the part, for 3.4 % more v_d on the UR10 blade plan
-  (docs/paper.md §2, "Why the optimal path has corners"). On the end stages it does not apply
-  (the speed there is below v_d).
+  a curvature far above the part's, for a few per cent more v_d (docs/paper.md §2, "Why the
+  optimal path has corners"; measured: docs/planner.md, ``bench_smooth_path.py``). On the end
+  stages it does not apply (the speed there is below v_d).
 - **Between the knots (beyond the paper; ``between_knots=True``, default).** Eq. 12's q̈ is
   the quadratic through q̈_k, q̈_{k+½}, q̈_{k+1}; bounded at those three only it bulges past
-  its bound between them (by up to 24 % on the blade plans). Linear rows bound it at
+  its bound between them (by up to a quarter on the blade plans: docs/planner.md, "The task
+  cases"). Linear rows bound it at
   τ = h/6, h/3, 2h/3, 5h/6 too, which holds |q̈| ≤ (1 + 1/24) q̈_max on the whole interval.
-  Likewise the tool speed, = v_d at the knots, strays between them (2.7 % spread on the UR10
-  blade plan, most where a stage or run of constant-speed stages begins or ends); on the
+  Likewise the tool speed, = v_d at the knots, strays between them (a few per cent on the
+  UR10 blade plan, docs/planner.md; most where a stage or run of constant-speed stages begins
+  or ends); on the
   first and last interval of each stage and the first and last three of each run, it is held
   within ±0.5 % of v_d at τ = h/6 … 5h/6 (band rows); where an interval elsewhere strays
   over 1 % on dense samples, every constant-speed interval gets the rows in one re-solve
   (lazy, as below; adding only the strays chased new ones over several re-solves on the
   raster programs): a spread under 2 %.
-  The rows cost ~2x the solve time on the UR10 blade (7.6 s against 3.4 s, 54 against 41
-  iterations) and 0.06 % of its v_d.
+  The rows cost solve time (more iterations, each dearer) and a little v_d (measured:
+  docs/planner.md, "The task cases" and "What the bounds between the knots cost",
+  ``bench_planner.py [--knots-only]``).
 - **Path curvature (beyond the paper).** κ = ‖v × a‖ / ‖v‖³ of the TCP path (v = J_v q̇,
   a = J_v q̈ + J̇_v q̇) is bounded by ``curvature_bound`` (per stage: a multiple of the waypoint
   curve's own curvature there plus an allowance), written ‖v × a‖² ≤ κ_max² ‖v‖⁶. Like the
@@ -215,8 +218,8 @@ def _single_threaded_blas():
     """MUMPS's BLAS (CasADi's bundled OpenBLAS) on one thread while planning, then as before.
 
     The fronts of this KKT system are small: a second BLAS thread doubles the CPU time of the
-    solve and gains no wall time (44 UR10 waypoints on 2 cores: 4.6-4.9 s either way, CPU
-    5.5 s against 9.5 s, measured); on a loaded machine it competes with the other jobs. Set
+    solve and gains no wall time (measured: docs/planner.md, "Figures formerly in the
+    code"); on a loaded machine it competes with the other jobs. Set
     before the NLP is built (set later, the woken thread pool keeps spinning). No-op where
     the library is not found.
     """
@@ -285,14 +288,15 @@ def plan_time_optimal(
         curvature_bound: bound on the TCP path's curvature (lazy, see the module docstring),
             e.g. ``CurvatureBound()`` (the planned task's); ``None`` (default): unbounded
             (with ``stage_length`` the path still wiggles at up to ~40 1/m within the tube on
-            the blade). The bound costs 4-6x the solve time (UR10 blade: 30 s against 5 s).
+            the blade). The bound costs several solves' time (measured: docs/planner.md,
+            "The smooth path", ``bench_smooth_path.py``).
         exact_hessian: exact Hessian of the Lagrangian, else IPOPT's limited-memory BFGS.
         tolerance: IPOPT ``tol`` (and ``constr_viol_tol``).
         max_iterations: IPOPT iteration limit.
         jit: compile the constraint derivatives with the C compiler (CasADi ``jit``); ``None``:
             when a compiler is found, and the cache is on or the grid has ≥ 200 points (the
-            compiled code then outruns its compile time). Same results, faster: a 19-stage
-            raster piece (77 grid points) 10.0 s against 17.6 s.
+            compiled code then outruns its compile time). Same results, faster (measured:
+            docs/planner.md, "Adopted").
         jit_cache: keep the compiled code and reuse it for problems with the same robot and
             structure: ``True`` in ``nlp_blocks.default_cache_dir()``, a path: there,
             ``False``: compile every time.
@@ -308,9 +312,8 @@ def plan_time_optimal(
             dense check rarely asks for more: the UR10 weave in one solve); ``False``: on no
             interval, the check then adding the band rows where the speed strays. The
             program planner's pieces use ``False``: there the check asks for the rows on
-            every interval anyway, and the first solve without them is the cheaper (the
-            128-waypoint blade raster's seven free solves: 1222 iterations against 1513; the
-            whole program 38.6 s against 48.6 s).
+            every interval anyway, and the first solve without them is the cheaper
+            (measured: docs/planner.md, "Adopted", ``bench_planner.py --programs``).
         speed_limit_mps: an upper bound on v_d [m/s] (the common speed of a program planned in
             pieces, ``planners.program_planning``: minimum time puts v_d on the bound where the
             stages allow it); ``None``: unbounded.
@@ -319,8 +322,9 @@ def plan_time_optimal(
             Δt_p / r) to ``speed_limit_mps`` where it is faster: a time-scaled solution
             satisfies every constraint again but the torque bound, which slowing down rarely
             breaks. Where it carries its solve's ``warm_start`` (a result of this function),
-            IPOPT starts from its multipliers too, with the lazy rows of its last round (a
-            raster piece planned again at the program's v_d: 71 iterations against 296);
+            IPOPT starts from its multipliers too, with the lazy rows of its last round
+            (far fewer iterations on a raster piece planned again at the program's v_d;
+            measured: docs/planner.md, "Adopted");
             should that solve fail, it is solved again from the trajectory alone, with a
             ``RuntimeWarning``.
         tool_curve: the waypoint curve the tool path is held to (path tolerance, eq. 7's l_p,
@@ -1081,23 +1085,23 @@ def _ipopt_options(exact_hessian: bool, tolerance: float, max_iterations: int,
         "ipopt.linear_solver": "mumps",
         # AMF fill-reducing ordering. MUMPS's automatic choice (7) is AMF on small KKT systems
         # (bit-identical plans up to the UR10's 44 waypoints) and switches to another ordering
-        # on larger ones, where it costs more per factorization and takes more iterations:
-        # UR10 weave, 100 waypoints: 64 iterations, 32.5 s CPU automatic against 52, 17.3 s
-        # AMF, T_f within 6e-7 (measured); AMD (0), METIS (5), QAMD (6), PORD (4) were slower
-        # on 44. Pass ipopt_options={"mumps_pivot_order": 7} for the automatic choice.
+        # on larger ones, where it costs more per factorization and takes more iterations;
+        # AMD (0), METIS (5), QAMD (6), PORD (4) were slower (measured: docs/planner.md,
+        # "Figures formerly in the code"). Pass ipopt_options={"mumps_pivot_order": 7} for
+        # the automatic choice.
         "ipopt.mumps_pivot_order": 2,
         # MUMPS's working space 50 % over its estimate (IPOPT's default: 1000 %, which it
-        # allocates and faults in at every factorization): UR10 44 waypoints 9.2 s against
-        # 10.2 s, a 19-stage raster piece 7.4 s against 8.6 s, the same iterations (measured);
-        # where the space runs short IPOPT enlarges it and factorizes again
+        # allocates and faults in at every factorization): faster, the same iterations
+        # (measured: docs/planner.md, "Adopted"); where the space runs short IPOPT enlarges it
+        # and factorizes again
         "ipopt.mumps_mem_percent": 50,
         "ipopt.hessian_approximation": "exact" if exact_hessian else "limited-memory",
         "ipopt.tol": tolerance,
         "ipopt.constr_viol_tol": tolerance,
         "ipopt.max_iter": max_iterations,
-        # adaptive: fewer iterations than monotone on both blade tasks (measured: 58 against 67
-        # on the UR10's 44 waypoints, 63 against 87 on the UR5's 7; bench_planner.py prints
-        # the current counts)
+        # adaptive: fewer iterations than monotone on both blade tasks (measured:
+        # docs/planner.md, "Figures formerly in the code"; bench_planner.py --ipopt-option
+        # mu_strategy=monotone prints the current counts)
         "ipopt.mu_strategy": "adaptive",
         "ipopt.print_level": 5 if verbose else 0,
         "ipopt.sb": "yes",

@@ -49,8 +49,8 @@ class PlannedTaskData:
     ``curvature_bounded``: the plan was made with a ``CurvatureBound``. The default path
     (``task(None)``) is then the optimizer's own, else the waypoint curve: on a plan without
     the bound (a part planned on the fly, ``surface-finish finish``) the wiggles inside the
-    tube cost force accuracy (blade raster, force RMSE on the passes: 1.67 N on the optimizer's
-    path against 0.25 N on the waypoint curve).
+    tube cost force accuracy (measured on a blade raster: docs/planner.md, "Figures formerly
+    in the code").
     """
 
     robot: str

@@ -8,7 +8,7 @@ Model (SI units; the map lives on a grid over the part's surface frame x, y):
 - **Velocity field of a spinning pad**: v_rel(r) = v + ω × r, v the pad centre's velocity
   along the surface (its component on the tangent plane), ω = ω_s z_tool the spindle's rate
   about the tool axis (z_tool = −normal, into the part), r the point's offset from the spot's
-  centre. With ω_s a ≫ |v| (1500 rpm, a = 1 cm: 1.57 m/s against 0.2 m/s) the removal is
+  centre. With ω_s a ≫ |v| (1500 rpm, a = 1 cm: ω_s a = 1.57 m/s, the feed ~0.2 m/s) the removal is
   set by ω_s r and nearly independent of the feed.
 - **Pressure over the spot** (radius a, the pad's contact spot): ``"hertz"`` (default), the
   sphere-on-surface distribution p(r) = p₀ √(1 − r²/a²), p₀ = 3F / (2πa²); or ``"uniform"``,

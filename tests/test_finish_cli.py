@@ -62,6 +62,12 @@ def test_small_raster_on_the_blade_end_to_end(tmp_path):
     with np.load(out / "plan.npz") as p:
         assert p["speed_constrained"].any() and not p["speed_constrained"].all()
     assert (out / "removal_map.png").stat().st_size > 10_000
+    # the program the arm runs: 125 Hz rows from the first waypoint to the last
+    rows = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(np.diff(rows[:, 0]), 1.0 / 125.0, rtol=1e-6)
+    np.testing.assert_allclose(rows[0, 1:], q[0], atol=1e-9)
+    np.testing.assert_allclose(rows[-1, 1:], q[-1], atol=1e-9)
+    assert (out / "program.script").read_text().count("servoj(") == len(rows)
     # the env runs the saved program as its task
     import gymnasium as gym
 
@@ -71,3 +77,30 @@ def test_small_raster_on_the_blade_end_to_end(tmp_path):
                    task=str(out / "plan.npz"))
     assert env.unwrapped.task.path.length_m == pytest.approx(summary["path_length_m"])
     env.close()
+
+
+@pytest.mark.slow
+def test_the_pipeline_is_one_library_call(tmp_path):
+    """``finish_part`` from Python: the same stages as the command, a result object whose
+    summary describes its own arrays, and ``write_finish_outputs`` writes the command's files."""
+    from baselines.finishing import FinishSettings, finish_part, write_finish_outputs
+    from planners.parts import load_workpiece
+    from planners.programs import RasterPattern
+    from planners.robot import load_robot
+
+    robot = load_robot("ur10")
+    workpiece = load_workpiece("blade", (0.85, 0.0, 0.05), robot_name="ur10")
+    settings = FinishSettings(raster=RasterPattern(margin_m=0.108, waypoint_spacing_m=0.1),
+                              intervals_per_stage=4)
+    lines = []
+    result = finish_part(robot, workpiece, settings, progress=lines.append)
+    assert [line[:5] for line in lines if line.startswith("[")] == [
+        "[1/4]", "[2/4]", "[3/4]", "[4/4]"]
+    assert result.summary["n_waypoints"] == len(result.waypoints_q)
+    assert result.summary["speed_mps"] == result.trajectory.speed_mps
+    assert result.summary["completion_rate"] == 1.0
+    assert result.stage_on_pass.shape == (len(result.waypoints_q) - 1,)
+    write_finish_outputs(result, tmp_path)
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "waypoints.npy", "plan.npz", "plan.json", "trajectory.csv", "program.script",
+        "rollout.npz", "removal_map.npz", "removal_map.png", "summary.json"}

@@ -17,7 +17,7 @@ lower than planned is met at v_land, one higher by δ > d_m at v_land + k_a (δ 
 
 With the defaults (v_max = 20 mm/s, k_a = 2.5 1/s, d_m = 1 mm, v_land = 3 mm/s) the tool lands
 on the planned surface at 3 mm/s about 1.2 s after starting 10 mm above it
-(``landing_time_s``); eq. 33 alone would take 0.25 s and hit at 40 mm/s.
+(``landing_time_s``); eq. 33 alone would hit at 40 mm/s, after 10 mm / (40 mm/s) = 0.25 s.
 ``tests/test_controller_force.py`` derives both from the defaults and checks them in closed loop.
 """
 

@@ -201,7 +201,8 @@ def _check_beta(beta_s: float) -> None:
 
 def _finite_vector(v: np.ndarray, name: str) -> np.ndarray:
     """``v`` as a float array, checked to be a finite 3-vector (plain floats: the controller
-    calls this several times per step, and ``np.all(np.isfinite(.))`` costs ~8 µs)."""
+    calls this several times per step, and ``np.all(np.isfinite(.))`` has numpy's per-call
+    overhead)."""
     a = np.asarray(v, dtype=float)
     if a.shape == (3,):
         x, y, z = a.tolist()

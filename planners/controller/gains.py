@@ -21,22 +21,23 @@ class ControllerGains:
     # Converging path (converging_path.py, eqs. 22-23). s̄ is in [s], so β_s is a rate: the
     # lateral distance to the path decays like exp(β_s t). The tool moves along the converging
     # path's secant ahead (``travel_twist``), not along its own Y axis, so this decay no longer
-    # waits for the orientation loop. Shipped plans (optimizer's path, nominal): UR10 path RMSE
-    # 0.29 mm, force 0.275 N; UR5 0.22 mm, 0.129 N. At -12: 0.20 / 0.277 and 0.15 mm / 0.147 N,
-    # 6 % more force error than the naive baseline on the UR5's waypoint curve (8 % less at -8).
+    # waits for the orientation loop. A faster decay tracks the path closer but costs force
+    # accuracy on the UR5's waypoint curve, where -8 keeps it below the naive baseline's
+    # (measured: docs/paper.md, "Figures behind the controller's defaults").
     beta_s: float = -8.0  # [1/s], < 0
     # Travel direction (converging_path.travel_chord, beyond the paper): the secant of P̄ over
     # [s̄_c, s̄_c + 2 x this], centred where the command acts: half a 125 Hz period of
     # zero-order hold (4 ms) plus the ~7 ms joint servo lag (surface_finish_env/mjcf.py).
-    # 0: the point tangent P̄'(s̄_c). Planned blade task: lateral RMSE 0.22 mm against 0.43.
+    # 0: the point tangent P̄'(s̄_c), which tracks the planned blade task less closely
+    # (measured: docs/paper.md, "Figures behind the controller's defaults").
     travel_lookahead_s: float = 0.011  # [s]
     # Reference filter (converging_path.averaged_path_derivatives, beyond the paper): eq. 23's
     # tangent, Q'' for ε_j (eqs. 27-28) and the tool axis rate of the roll feedforward are
     # those of P̄ (and n_d) averaged over s̄_c ± this, = 1 / k_p: half the time constant 2 / k_p
     # of the orientation loop, which cannot follow shorter geometry. Point values (0) alias on
-    # a path with corners of a few mm: on the optimizer's path planned without the curvature bound
-    # the controller without it has 44 % speed error and 3.4 N force RMSE, against 4 % and
-    # 0.8 N. 0: the paper's point values.
+    # a path with corners of a few mm: on the optimizer's path planned without the curvature
+    # bound the controller without it loses the speed and the force (measured: docs/paper.md,
+    # "Figures behind the controller's defaults"). 0: the paper's point values.
     reference_filter_s: float = 0.1  # [s] of s̄ (26 mm at the blade's 0.26 m/s)
     # Heading governor (heading.py, beyond the paper): the reference for tool Y turns toward t
     # about the tool axis at most this fast. Below the UR10's wrist limit (3.2 rad/s) and above
@@ -48,10 +49,10 @@ class ControllerGains:
     # The error rate is a backward difference at 125 Hz, so k_d stays 0 by default. The loop
     # only has to hold the tool's attitude (the travel does not depend on it): at 5 rad/s
     # (k_p / 2) it follows the blade path's turns (<= 1.6 rad/s) with the feedforward, while a
-    # stiffer loop (k_p = 40, the earlier default) turns every corner and every tilt error into
-    # fast tilting of the 0.17 m tool about the pad, which the lagging arm passes on to the
-    # contact force (zigzag with 25° corners, tests/test_cornered_path.py: force RMSE 1.33 N at
-    # k_p = 40, 0.89 N at 20, 0.58 N at 10; the naive baseline 0.71 N).
+    # stiffer loop turns every corner and every tilt error into fast tilting of the 0.17 m
+    # tool about the pad, which the lagging arm passes on to the contact force (the zigzag of
+    # tests/test_cornered_path.py; measured: docs/paper.md, "Figures behind the controller's
+    # defaults").
     k_p1: float = 10.0  # [1/s]
     k_p2: float = 10.0  # [1/s]
     k_d1: float = 0.0  # [-] on the backward-differenced error rate

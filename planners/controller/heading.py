@@ -4,8 +4,8 @@ Eqs. 25-29 steer the tool Y axis onto the converging path's tangent t. Where t t
 than the wrist can turn the tool about its axis (a raster's U-turn, a corner, a dome's tight
 weave at the blade's speed), the errors e_1, e_2 grow large and the law stops being the linear
 one its gains were tuned for: θ turns about the world z axis, not the tool's, and on a tilted
-surface a large θ error rotates the tool off the surface normal (measured on a raster's 6 mm
-U-turn on the blade: 30° of tilt and the contact lost within 0.2 s).
+surface a large θ error rotates the tool off the surface normal (on a raster's 6 mm U-turn on
+the blade it tilted the tool and lost the contact: docs/paper.md §5.4).
 
 ``HeadingGovernor`` gives the orientation law a reference it can follow: the direction of t in
 the plane normal to the tool axis n, turned toward t at no more than ``rate_max`` [rad/s] about

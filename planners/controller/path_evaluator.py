@@ -133,7 +133,7 @@ class PathEvaluator:
 
         Newton on g(s̄) = (P̄(s̄) - p)·P̄'(s̄) = 0 from the hint (the arc length already travelled),
         kept inside the window, so the reference cannot jump to another part of the path.
-        Converges in 2-3 iterations when the hint is one control step old.
+        Converges in a few Newton steps when the hint is one control step old.
         """
         px, py, pz = float(p_world[0]), float(p_world[1]), float(p_world[2])
         lo = max(0.0, scaled_arc_length_hint - window_s)
