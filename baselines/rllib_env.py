@@ -1,7 +1,7 @@
-"""``SurfaceFinish-v0`` for RLlib: the env creator its workers call, and its registration.
+"""``SurfaceFinish-v1`` for RLlib: the env creator its workers call, and its registration.
 
 Gymnasium's registry does not carry over to Ray's worker processes (``import
-surface_finish_env`` registers ``SurfaceFinish-v0`` in the process that imports it only), so
+surface_finish_env`` registers ``SurfaceFinish-v1`` in the process that imports it only), so
 RLlib needs a creator registered with ``ray.tune.registry.register_env``; ``make_env`` imports
 ``surface_finish_env`` itself, in whichever process it runs::
 
@@ -28,14 +28,14 @@ from __future__ import annotations
 
 from typing import Any
 
-ENV_NAME = "SurfaceFinish-v0"
+ENV_NAME = "SurfaceFinish-v1"
 """The name RLlib knows the env by (``register``); the same as gymnasium's id."""
 
 
 def make_env(env_config: Any = None):
     """The env of ``env_config`` (module docstring): a ``SurfaceFinishEnv``, or a
     ``ResidualEnv`` on one with ``residual``. Imports the env package here, in the worker."""
-    import surface_finish_env  # noqa: F401  (registers SurfaceFinish-v0 in this process)
+    import surface_finish_env  # noqa: F401  (registers SurfaceFinish-v1 in this process)
     from surface_finish_env.scenarios import make_scenario_env
 
     options = dict(env_config or {})  # RLlib's EnvContext is a dict with worker attributes

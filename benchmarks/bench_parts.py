@@ -120,7 +120,7 @@ def step_rates(source, steps: int) -> dict[str, float]:
 
     import surface_finish_env  # noqa: F401
 
-    env = gym.make("SurfaceFinish-v0", workpiece=source, placement=PLACEMENT,
+    env = gym.make("SurfaceFinish-v1", workpiece=source, placement=PLACEMENT,
                    task="spline").unwrapped
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)

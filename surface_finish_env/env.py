@@ -1,4 +1,4 @@
-"""``SurfaceFinish-v0``: a UR arm polishing a part along a path at constant speed and force."""
+"""``SurfaceFinish-v1``: a UR arm polishing a part along a path at constant speed and force."""
 
 from __future__ import annotations
 
@@ -180,7 +180,7 @@ class SurfaceFinishEnv(gym.Env):
     ## Arguments
     ``config`` (an ``EnvConfig``: groups setup, sensing, randomization, reward, termination,
     contact, tool) and/or flat keyword overrides of any of its fields
-    (``gymnasium.make("SurfaceFinish-v0", workpiece="dome", force_noise_std_N=0.2)``) or whole
+    (``gymnasium.make("SurfaceFinish-v1", workpiece="dome", force_noise_std_N=0.2)``) or whole
     groups (``sensing=SensingConfig(...)``); ``render_mode`` (``"rgb_array"`` or ``"human"``),
     ``width``, ``height`` [px] and ``camera_name`` (``RENDER_CAMERAS``). Defaults:
 
@@ -189,6 +189,21 @@ class SurfaceFinishEnv(gym.Env):
     ``env.unwrapped.model`` / ``.data`` are the MuJoCo model and data, ``.dt`` the control
     period, ``.robot`` the Pinocchio model, ``.task`` the task, ``.config`` the settings,
     ``.workpiece`` where the part really is this episode.
+
+    ## Version History
+    The version changes when episodes, observations or rewards change meaning, so that a
+    result names the rules it was measured under; an older id is not kept (``gym.make`` of it
+    names the current one).
+
+    - v1 (2026-12-22): v0 as it ended, under an id of its own: success is
+      ``path_completed`` (the end reached *and* ``completion_contact_fraction`` of the path
+      finished in contact), the 28-value observation, the reward terms with
+      ``removal_uniformity`` (weight 0 by default); MuJoCo held below 4.2, whose heightfield
+      contact differs (docs/mujoco.md).
+    - v0 (until 2026-12-22): its rules changed under the same id: from 2026-12-16 (commit
+      3d9248c) success needed contact on the path (``left_path``, ``path_end_uncovered``;
+      before, reaching the end was success), from 2026-12-17 (2e5e929) the removal map and
+      its reward term. Figures taken under v0 before those commits are not comparable.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 125}

@@ -313,9 +313,9 @@ def test_range_fields_given_as_strings_are_named(cls, options):
 def test_the_env_names_placement_and_config():
     import gymnasium as gym
 
-    import surface_finish_env  # noqa: F401  (registers SurfaceFinish-v0)
+    import surface_finish_env  # noqa: F401  (registers SurfaceFinish-v1)
 
     with pytest.raises(ValueError, match="placement must be 3 .* or 6 .*got the string"):
-        gym.make("SurfaceFinish-v0", placement="0.8 0 0")
+        gym.make("SurfaceFinish-v1", placement="0.8 0 0")
     with pytest.raises(TypeError, match="config must be an EnvConfig.*got str 'abc'"):
-        gym.make("SurfaceFinish-v0", config="abc")
+        gym.make("SurfaceFinish-v1", config="abc")

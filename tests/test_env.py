@@ -1,4 +1,4 @@
-"""SurfaceFinish-v0: API conformance, determinism, rewards, terminations, sensing."""
+"""SurfaceFinish-v1: API conformance, determinism, rewards, terminations, sensing."""
 
 import os
 import subprocess
@@ -32,7 +32,7 @@ def test_stable_baselines3_checker_passes():
 
 
 def test_make_with_module_prefix_in_a_fresh_interpreter():
-    code = ("import gymnasium as gym; env = gym.make('surface_finish_env:SurfaceFinish-v0'); "
+    code = ("import gymnasium as gym; env = gym.make('surface_finish_env:SurfaceFinish-v1'); "
             "obs, _ = env.reset(seed=0); print(obs.shape)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
@@ -40,7 +40,7 @@ def test_make_with_module_prefix_in_a_fresh_interpreter():
 
 
 def test_make_exposes_mujoco_env_structure():
-    env = gym.make("SurfaceFinish-v0")
+    env = gym.make("SurfaceFinish-v1")
     u = env.unwrapped
     assert u.dt == pytest.approx(u.model.opt.timestep * u.frame_skip)
     assert u.dt == pytest.approx(1 / 125)
@@ -349,3 +349,15 @@ def test_one_gravity_for_physics_sensor_and_planner(env):
     np.testing.assert_array_equal(env.unwrapped.model.opt.gravity, [0.0, 0.0, -GRAVITY_MPS2])
     np.testing.assert_array_equal(env.unwrapped.robot.model.gravity.linear,
                                   [0.0, 0.0, -GRAVITY_MPS2])
+
+
+def test_the_old_version_is_refused_with_the_current_id():
+    """v0's rules changed under its id (the class docstring's Version History): it is not
+    registered, and gymnasium's error names v1."""
+    import gymnasium as gym
+
+    import surface_finish_env  # noqa: F401
+
+    with pytest.raises(gym.error.Error, match="SurfaceFinish-v1"):
+        gym.make("SurfaceFinish-v0")
+    assert "## Version History" in surface_finish_env.SurfaceFinishEnv.__doc__

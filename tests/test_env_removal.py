@@ -30,7 +30,7 @@ def _episode(env):
 
 
 def test_removal_is_off_by_default_and_costs_no_reward():
-    env = gym.make("SurfaceFinish-v0")
+    env = gym.make("SurfaceFinish-v1")
     records = _episode(env)
     assert env.unwrapped.removal_map is None
     assert all(r["reward_removal_uniformity"] == 0.0 for r in records[1:])
@@ -40,7 +40,7 @@ def test_removal_is_off_by_default_and_costs_no_reward():
 
 def test_the_env_map_is_the_run_accumulated_offline_and_the_reward_telescopes():
     weight = 0.5
-    env = gym.make("SurfaceFinish-v0", removal_uniformity_weight=weight)
+    env = gym.make("SurfaceFinish-v1", removal_uniformity_weight=weight)
     records = _episode(env)
     base = env.unwrapped
     removal = base.removal_map
@@ -76,4 +76,4 @@ def test_the_env_map_is_the_run_accumulated_offline_and_the_reward_telescopes():
 ])
 def test_bad_removal_settings_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        gym.make("SurfaceFinish-v0", **kwargs)
+        gym.make("SurfaceFinish-v1", **kwargs)

@@ -73,7 +73,7 @@ def test_small_raster_on_the_blade_end_to_end(tmp_path):
 
     import surface_finish_env  # noqa: F401
 
-    env = gym.make("SurfaceFinish-v0", robot="ur10", workpiece="blade",
+    env = gym.make("SurfaceFinish-v1", robot="ur10", workpiece="blade",
                    task=str(out / "plan.npz"))
     assert env.unwrapped.task.path.length_m == pytest.approx(summary["path_length_m"])
     env.close()

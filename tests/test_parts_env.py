@@ -20,7 +20,7 @@ def make_env(workpiece, placement=PLACEMENT, **kwargs):
 
     import surface_finish_env  # noqa: F401
 
-    return gym.make("SurfaceFinish-v0", workpiece=workpiece, placement=placement,
+    return gym.make("SurfaceFinish-v1", workpiece=workpiece, placement=placement,
                     **kwargs).unwrapped
 
 

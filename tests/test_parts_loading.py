@@ -282,6 +282,6 @@ def test_bad_input_is_its_named_error_before_any_simulation(tmp_path, monkeypatc
     monkeypatch.setattr(env_module, "plan_weave_task", forbidden)
     path, options = _write_bad(tmp_path, case)
     with pytest.raises(BAD_INPUTS[case]) as raised:
-        gym.make("SurfaceFinish-v0", workpiece=str(path), **options)
+        gym.make("SurfaceFinish-v1", workpiece=str(path), **options)
     assert isinstance(raised.value, WorkpieceError) and isinstance(raised.value, ValueError)
     assert path.name in str(raised.value)

@@ -99,7 +99,7 @@ def test_a_plain_predict_loop_follows_the_path():
 def test_controller_policies_accept_a_wrapped_env():
     import gymnasium as gym
 
-    env = gym.make("SurfaceFinish-v0")
+    env = gym.make("SurfaceFinish-v1")
     obs, _ = env.reset(seed=0)
     action, _ = reference_policy(env).predict(obs, episode_start=np.array([True]))
     assert action.shape == (6,) and np.all(np.abs(action) <= 1.0)

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         return fail("bench", exc)
     result = measure_throughput(env, np.array(args.action), steps=args.steps,
                                 repeats=args.repeats)
-    print(f"SurfaceFinish-v0 ({args.robot}, {env.task.workpiece.name}), control "
+    print(f"SurfaceFinish-v1 ({args.robot}, {env.task.workpiece.name}), control "
           f"{1 / env.dt:.0f} Hz, physics {env.model.opt.timestep * 1e3:g} ms, "
           f"{result.physics_substeps_per_env_step} substeps per env step")
     print(f"  env steps/s          {result.env_steps_per_s:10.0f}   ({result.env_step_us:.1f} µs)")
