@@ -1,9 +1,9 @@
-"""Impedance force control (eq. 33) and the approach law, on a 1-D plant.
+"""Impedance force control (eq. 33) and the landing law, on a 1-D plant.
 
 Plant: tool depth x [m] along the tool axis (+ into the surface), ẋ follows v_f through the 6 ms
 servo lag (1 ms substeps), contact force f = k max(0, x - x_s) with the default pad's k
 (4000 N/m), controller at the env's 125 Hz. The numbers the docstrings of force.py and
-approach.py state are derived here from ``ControllerGains()`` and checked to appear there; the
+landing.py state are derived here from ``ControllerGains()`` and checked to appear there; the
 simulated loop is then checked against them, with tolerances from what the linear design leaves
 out: the servo lag (6 ms), the controller's sample-and-hold (one 8 ms step) and the sampling of
 the force (one step).
@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from planners.controller import approach, force
-from planners.controller.approach import approach_speed, landing_time_s
+from planners.controller import force, landing
 from planners.controller.force import ImpedanceForceControl
 from planners.controller.gains import ControllerGains
+from planners.controller.landing import landing_normal_speed, landing_time_s
 from planners.robot import ToolSpec
 from surface_finish_env.config import SetupConfig
 
@@ -140,30 +140,30 @@ def test_integrator_frozen_out_of_contact_and_outside_band():
 
 def test_free_space_force_loop_hits_at_k_fp_f_d():
     """Out of contact eq. 33 moves at k_fp f_d: from 10 mm it lands at that speed (the naive
-    baseline's approach)."""
+    baseline's landing)."""
     g = ControllerGains()
     loop = make_loop()
     assert loop.update(0.0, False, DT) == pytest.approx(g.k_fp * F_D)
 
 
-def test_approach_law():
+def test_landing_law():
     g = ControllerGains()
 
     def v(d):
-        return approach_speed(d, g.landing_speed_mps, g.approach_gain, g.approach_margin_m,
-                              g.approach_speed_max_mps)
+        return landing_normal_speed(d, g.landing_speed_mps, g.landing_gain, g.landing_margin_m,
+                              g.landing_speed_max_mps)
 
     assert v(0.0) == g.landing_speed_mps
     assert v(-0.01) == g.landing_speed_mps  # below the planned surface: keep creeping
-    assert v(g.approach_margin_m) == g.landing_speed_mps
+    assert v(g.landing_margin_m) == g.landing_speed_mps
     assert v(0.005) == pytest.approx(
-        g.landing_speed_mps + g.approach_gain * (0.005 - g.approach_margin_m))
-    assert v(1.0) == g.approach_speed_max_mps
+        g.landing_speed_mps + g.landing_gain * (0.005 - g.landing_margin_m))
+    assert v(1.0) == g.landing_speed_max_mps
     assert v(0.0) * 3 < g.k_fp * F_D  # 3x gentler than the force loop alone
 
 
-def run_landing(gains, height_m, approach_law=True):
-    """From ``height_m`` above the part (planned = real surface): the approach law out of
+def run_landing(gains, height_m, landing_law=True):
+    """From ``height_m`` above the part (planned = real surface): the landing law out of
     contact (or eq. 33 alone), eq. 33 in contact. (contact time [s], tool speed then [m/s])."""
     loop = make_loop(gains)
     x, v = -height_m, 0.0
@@ -172,9 +172,9 @@ def run_landing(gains, height_m, approach_law=True):
     t = 0.0
     for _ in range(int(round(5.0 / DT))):
         f = K_PAD * max(0.0, x)
-        if approach_law and f <= 0.0:
-            v_cmd = approach_speed(-x, gains.landing_speed_mps, gains.approach_gain,
-                                   gains.approach_margin_m, gains.approach_speed_max_mps)
+        if landing_law and f <= 0.0:
+            v_cmd = landing_normal_speed(-x, gains.landing_speed_mps, gains.landing_gain,
+                                   gains.landing_margin_m, gains.landing_speed_max_mps)
         else:
             v_cmd = loop.update(f, f > 0.0, DT)
         for _ in range(8):
@@ -187,26 +187,27 @@ def run_landing(gains, height_m, approach_law=True):
 
 
 def test_landing_speed_and_time_are_the_docstrings():
-    """approach.py: from 10 mm the tool lands at v_land after landing_time_s (1.2 s); eq. 33
+    """landing.py: from 10 mm the tool lands at v_land after landing_time_s (1.2 s); eq. 33
     alone hits at k_fp f_d (40 mm/s) after 0.25 s. The landing speed is exact to the lag's
     residual (v_land is held for d_m / v_land = 0.33 s >> 6 ms). The times are exact laws in
     continuous time; the lag delays the tool (<= 6 ms) and the sample-and-hold of a falling
     command speeds it (<= one step): |error| <= lag + one step."""
     g = ControllerGains()
     height = 0.010
-    expected_t = landing_time_s(height, g.landing_speed_mps, g.approach_gain,
-                                g.approach_margin_m, g.approach_speed_max_mps)
+    expected_t = landing_time_s(height, g.landing_speed_mps, g.landing_gain,
+                                g.landing_margin_m, g.landing_speed_max_mps)
     t, v = run_landing(g, height)
     assert v == pytest.approx(g.landing_speed_mps, rel=1e-6)
     assert abs(t - expected_t) <= LAG + DT
     v_free = g.k_fp * F_D
-    t_free, v_hit = run_landing(g, height, approach_law=False)
+    t_free, v_hit = run_landing(g, height, landing_law=False)
     assert v_hit == pytest.approx(v_free, rel=1e-3)  # the lag settles within 0.25 s / 6 ms
     assert abs(t_free - height / v_free) <= LAG + DT
     for text in (f"v_land = {g.landing_speed_mps * 1e3:.0f} mm/s",
-                 f"v_max = {g.approach_speed_max_mps * 1e3:.0f} mm/s",
-                 f"k_a = {g.approach_gain:.1f} 1/s", f"d_m = {g.approach_margin_m * 1e3:.0f} mm",
+                 f"v_max = {g.landing_speed_max_mps * 1e3:.0f} mm/s",
+                 f"k_a = {g.landing_gain:.1f} 1/s", f"d_m = {g.landing_margin_m * 1e3:.0f} mm",
                  f"at {g.landing_speed_mps * 1e3:.0f} mm/s about {expected_t:.1f} s",
-                 f"take {height / v_free:.2f} s and hit at {v_free * 1e3:.0f} mm/s",
+                 f"hit at {v_free * 1e3:.0f} mm/s, after 10 mm / ({v_free * 1e3:.0f} mm/s) = "
+                 f"{height / v_free:.2f} s",
                  f"k_fp f_d ({v_free * 1e3:.0f} mm/s"):
-        assert text in approach.__doc__, text
+        assert text in landing.__doc__, text

@@ -74,12 +74,12 @@ class ControllerGains:
     k_fd: float = 2e-2  # [(m/s)/(N s)]
     force_integral_limit_N_s: float = 1.0  # |f_i| bound [N s] (k_fd f_i <= 20 mm/s)
     force_integral_band_N: float = 2.0  # integrate f_e only while |f_e| <= band [N]
-    # Approach / landing out of contact (approach.py: from 10 mm above, lands at
+    # Landing out of contact (landing.py: from 10 mm above, lands at
     # ``landing_speed_mps`` after 1.2 s).
     landing_speed_mps: float = 3e-3  # normal speed near and below the planned surface [m/s]
-    approach_gain: float = 2.5  # k_a [1/s]: decay rate of the height above the margin
-    approach_margin_m: float = 1e-3  # land at ``landing_speed_mps`` from this height [m]
-    approach_speed_max_mps: float = 0.02  # [m/s]
+    landing_gain: float = 2.5  # k_a [1/s]: decay rate of the height above the margin
+    landing_margin_m: float = 1e-3  # land at ``landing_speed_mps`` from this height [m]
+    landing_speed_max_mps: float = 0.02  # [m/s]
     # Land first, then travel (travel_gate.py): the feed ramps up over ``travel_ramp_s`` once
     # the force reaches ``travel_force_fraction`` of the target, and down while off the part.
     travel_ramp_s: float = 0.2  # [s]; 0 disables the gate (the paper: always v_d)
@@ -104,7 +104,7 @@ class ControllerGains:
                     raise ValueError(f"ControllerGains.beta_s must be < 0 [1/s], got {value}")
             elif value < 0.0:
                 raise ValueError(f"ControllerGains.{f.name} must be >= 0, got {value}")
-        for name in ("projection_window_m", "sigma_threshold", "approach_speed_max_mps",
+        for name in ("projection_window_m", "sigma_threshold", "landing_speed_max_mps",
                      "heading_rate_max_rad_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"ControllerGains.{name} must be > 0, got {getattr(self, name)}")

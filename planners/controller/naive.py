@@ -1,6 +1,6 @@
 """The comparison baseline: proportional tracking of the nearest path point, same force loop.
 
-No converging path, no orientation feedforward, no approach shaping:
+No converging path, no orientation feedforward, no landing law:
 
     v_world = v_d ŧ(s̄_c) + k_p (I - z zᵀ)(p_d - p_c) + k_pn z zᵀ (p_d - p_c) + v_f z,
     ω_world = k_R log(R_d R_world_toolᵀ),

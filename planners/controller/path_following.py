@@ -4,7 +4,7 @@ Per step (``PathFollowingController.command``):
 
 1. TCP pose and tool Jacobian J_t (one Pinocchio pass).
 2. Projection onto P̄ near the last s̄_c (eq. 20), DC (eq. 21), converging tangent t and Q''
-   (eqs. 22-23). DC's component along the tool Z axis is left to the force / approach channel
+   (eqs. 22-23). DC's component along the tool Z axis is left to the force / landing channel
    (eq. 34's selection): the converging path acts in the tool's motion plane. Beyond the paper,
    t and Q'' are those of the path averaged over s̄_c ± ``reference_filter_s`` (what the
    orientation loop can follow; point values alias on a cornered path), and the tool moves
@@ -15,8 +15,8 @@ Per step (``PathFollowingController.command``):
    ``HeadingGovernor``'s rate-limited reference instead of t (heading.py).
 4. Optional (``hold_tool_axis``): the rate about tool Y from ``ToolAxisHold`` (tool_axis.py),
    its feedforward from the averaged path and tool axis.
-5. Along tool Z: in contact the impedance law (eq. 33); out of contact the approach law
-   (approach.py).
+5. Along tool Z: in contact the impedance law (eq. 33); out of contact the landing law
+   (landing.py).
 6. q̇_d = J_t⁻¹ [v; ω_ee] (eqs. 31-32, 34), damped near singularities, scaled into the joint
    velocity limits, the rate about the tool axis (the heading, which moves neither pad nor
    contact) first (``heading_last_joint_velocity_command``). v = v_d û + (0, 0, v_f), û the
@@ -36,7 +36,6 @@ from math import sqrt
 import numpy as np
 
 from planners.cartesian_path import ArcLengthPath
-from planners.controller.approach import approach_speed
 from planners.controller.base import PathControllerBase
 from planners.controller.command import ControlCommand
 from planners.controller.converging_path import converging_path_state
@@ -46,6 +45,7 @@ from planners.controller.joint_velocity import (
     heading_last_joint_velocity_command,
     travel_twist,
 )
+from planners.controller.landing import landing_normal_speed
 from planners.controller.orientation import (
     OrientationPID,
     base_angular_velocity,
@@ -108,7 +108,7 @@ class PathFollowingController(PathControllerBase):
         Args:
             q: joint positions (6,) [rad].
             normal_force_N: measured contact normal force f_c [N], positive when pressing.
-            in_contact: whether the tool touches the workpiece (selects eq. 33 or approach).
+            in_contact: whether the tool touches the workpiece (selects eq. 33 or the landing law).
             dt: control period [s] (integrators and the error-rate difference).
         """
         q = self._checked_inputs(q, normal_force_N, dt)
@@ -165,12 +165,12 @@ class PathFollowingController(PathControllerBase):
             omega_world = replace_roll_rate(
                 omega_world, y_tool, self._axis_hold.update(reference, dt))
 
-        # Along the tool axis (eq. 33 or the approach law).
+        # Along the tool axis (eq. 33 or the landing law).
         if in_contact:
             v_f = self._force.update(normal_force_N, True, dt)
         else:
-            v_f = approach_speed(normal_distance, g.landing_speed_mps, g.approach_gain,
-                                 g.approach_margin_m, g.approach_speed_max_mps)
+            v_f = landing_normal_speed(normal_distance, g.landing_speed_mps, g.landing_gain,
+                                 g.landing_margin_m, g.landing_speed_max_mps)
 
         twist = travel_twist(tool_angular_velocity(R, omega_world), R.T @ cp.travel_world, speed,
                              v_f)  # eqs. 31-32, 34
