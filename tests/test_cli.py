@@ -47,14 +47,44 @@ def test_evaluate_help_says_which_seeds_run():
     assert "seeds SEED ... SEED+N-1" in text
 
 
-def test_evaluate_writes_strict_json_with_null_reasons(tmp_path):
-    """An episode that never touches the part has no force RMSE: null, with the reason."""
+def test_evaluate_writes_strict_json_without_null_reasons_when_all_are_defined(tmp_path):
     out = tmp_path / "m.json"
     assert main(["evaluate", "--policy", "naive", "--episodes", "1", "--no-progress",
                  "--json", str(out)]) == 0
     metrics = json.loads(out.read_text())
     assert metrics["completion_rate"] == 1.0 and np.isfinite(metrics["force_rmse_N"])
     assert "null_reasons" not in metrics
+
+
+def test_evaluate_writes_null_with_its_reason_end_to_end(tmp_path, monkeypatch):
+    """A policy that never moves the tool never reaches the middle of the path, so the
+    tracking figures (over its middle 90 %) have no value: the command's JSON holds ``null``
+    for each, strict JSON (no NaN), and ``null_reasons`` says why for each null key."""
+    import baselines.policy_loading as loading
+
+    real = loading.load_policy
+
+    class Still:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros(6), state
+
+    def still_policy(spec, scenario, robot=None, **kwargs):
+        env, _ = real("naive", scenario, robot=robot, **kwargs)
+        env.unwrapped.time_limit_s = 0.5  # not the whole time limit of a still tool
+        return env, Still()
+
+    monkeypatch.setattr(loading, "load_policy", still_policy)
+    out = tmp_path / "m.json"
+    assert main(["evaluate", "--policy", "naive", "--episodes", "1", "--no-progress",
+                 "--json", str(out)]) == 0
+    text = out.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    metrics = json.loads(text)
+    assert metrics["completion_rate"] == 0.0
+    nulls = {k for k, v in metrics.items() if v is None}
+    assert "force_rmse_N" in nulls and "path_rmse_m" in nulls
+    assert set(metrics["null_reasons"]) == nulls
+    assert all(isinstance(why, str) and why for why in metrics["null_reasons"].values())
 
 
 def test_waypoints_writes_exactly_the_named_file(tmp_path):

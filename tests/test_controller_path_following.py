@@ -111,39 +111,29 @@ def test_travel_waits_for_contact_then_ramps_to_v_d(path, cls):
 
 
 @pytest.mark.parametrize("cls", [PathFollowingController, NaiveController])
-def test_controllers_call_the_named_equations(path, monkeypatch, cls):
-    """One implementation per equation: a step of each controller goes through the functions
-    named for eqs. 20-23 and 31 (converging_path.py, orientation.py), not copies of them."""
-    from planners.controller import base, converging_path, naive, path_following
-
-    calls = []
-
-    def spy(module, name):
-        original = getattr(module, name)
-
-        def wrapped(*args, **kwargs):
-            calls.append(name)
-            return original(*args, **kwargs)
-
-        monkeypatch.setattr(module, name, wrapped)
-
-    for name in ("project_onto_path", "distance_vector", "converging_path_tangent",
-                 "converging_path_curvature"):
-        spy(converging_path, name)
-    for module in (base, naive, path_following):
-        for name in ("project_onto_path", "distance_vector", "tool_angular_velocity"):
-            if hasattr(module, name):
-                spy(module, name)
-    q = start_configuration(path, s=2.0)
-    controller = cls(robot(), path)
+def test_the_reference_point_is_the_closest_and_the_command_closes_the_gap(path, cls):
+    """Off the path by 4 mm sideways (and 2 mm above it), one command of each controller:
+    s̄_c is the path's closest point (eq. 20), checked against a brute-force search on
+    dense samples; DC is p_c - P̄(s̄_c) (eq. 21) with p_c the TCP by forward kinematics; and
+    the commanded TCP velocity has a component back toward the path (DC decays)."""
+    rob = robot()
+    q = start_configuration(path, s=2.0, lateral_m=0.004, height_m=0.002)
+    p_c = rob.tcp_pose(q).translation
+    controller = cls(rob, path)
     controller.reset(q)
-    assert calls == ["project_onto_path"]  # eq. 20 on the whole path
-    calls.clear()
-    controller.command(q, F_D, True, DT)
-    expected = {"project_onto_path", "distance_vector", "tool_angular_velocity"}
-    if cls is PathFollowingController:
-        expected |= {"converging_path_tangent", "converging_path_curvature"}
-    assert set(calls) == expected
+    command = controller.command(q, F_D, True, DT)
+    s_dense = np.linspace(1.5, 2.5, 200_001)  # 5 µs of s̄: 0.25 µm of path at v_d
+    closest = s_dense[np.argmin(np.linalg.norm(path.position(s_dense) - p_c, axis=1))]
+    assert command.scaled_arc_length == pytest.approx(closest, abs=2e-5)
+    np.testing.assert_allclose(command.dc_world, p_c - path.position(command.scaled_arc_length),
+                               atol=1e-9)
+    v, _ = world_twist(q, command.joint_velocity)
+    tangent = path.tangent(command.scaled_arc_length)
+    tangent = tangent / np.linalg.norm(tangent)
+    lateral = command.dc_world - (command.dc_world @ tangent) * tangent
+    z_tool = rob.tcp_pose(q).rotation[:, 2]
+    lateral -= (lateral @ z_tool) * z_tool  # along the tool axis is the force loop's
+    assert v @ lateral < 0.0
 
 
 def test_input_checks(path):

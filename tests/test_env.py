@@ -82,6 +82,37 @@ def test_registration_error_is_drawn_within_range(env):
     assert np.all(np.abs(offsets) <= 0.005) and np.ptp(offsets, axis=0).min() > 0.0
 
 
+def test_reward_terms_are_their_documented_definitions(env):
+    """Each term from the signals the env reports, by the class docstring's formula
+    (``-weight * min(x^2, 10)``, x the normalized error) with ``RewardConfig``'s defaults: the
+    filtered true force against the target, the path error over its scale, the path speed
+    against v_d, the tool-axis angle over its scale, the action's change; not the env's own
+    arithmetic replayed."""
+    from surface_finish_env.config import RewardConfig, SetupConfig
+
+    cfg, f_d = RewardConfig(), SetupConfig().force_target_N
+    v_d = env.task.path.speed_mps
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    previous = np.zeros(6)
+    for _ in range(30):
+        action = rng.uniform(-0.05, 0.05, 6)
+        _, reward, *_, info = env.step(action)
+        x = {"force": (info["filtered_normal_force_N"] - f_d) / f_d,
+             "path": info["path_error_m"] / cfg.path_error_scale_m,
+             "speed": (info["speed_mps"] - v_d) / v_d,
+             "alignment": info["tool_axis_error_rad"] / cfg.alignment_scale_rad,
+             "smoothness": float(np.linalg.norm(action - previous))}
+        weight = {"force": cfg.force_weight, "path": cfg.path_weight,
+                  "speed": cfg.speed_weight, "alignment": cfg.alignment_weight,
+                  "smoothness": cfg.smoothness_weight}
+        for name, value in x.items():
+            expected = -weight[name] * min(value * value, 10.0)
+            assert info[f"reward_{name}"] == pytest.approx(expected, rel=1e-9, abs=1e-15), name
+        assert info["reward_removal_uniformity"] == 0.0  # weight 0 by default
+        previous = action
+
+
 def test_reward_is_the_sum_of_its_terms(env):
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -356,7 +387,6 @@ def test_the_old_version_is_refused_with_the_current_id():
     registered, and gymnasium's error names v1."""
     import gymnasium as gym
 
-    import surface_finish_env  # noqa: F401
 
     with pytest.raises(gym.error.Error, match="SurfaceFinish-v1"):
         gym.make("SurfaceFinish-v0")
