@@ -13,7 +13,7 @@ returns, a 28 mm hole) generated from the blade's closed form, whose truth is th
   the tool on the true normal (IK), ``mj_forward``: the depth error (MuJoCo's penetration
   against the 0.3 mm) and the position error (distance from MuJoCo's contact point on the
   workpiece side to the true contact point, the foot of the pad centre on the truth);
-- step: env steps/s (``task="spline"`` at 0.1 m/s, a zero action, ``--steps`` steps) and raw
+- step: env steps/s (``task="waypoint-curve"`` at 0.1 m/s, a zero action, ``--steps`` steps) and raw
   ``mj_step``/s on the same model, per collision kind. Every part here collides as a
   heightfield (its finishing side is a height function); the ``kind`` column says so.
 
@@ -121,7 +121,7 @@ def step_rates(source, steps: int) -> dict[str, float]:
     import surface_finish_env  # noqa: F401
 
     env = gym.make("SurfaceFinish-v1", workpiece=source, placement=PLACEMENT,
-                   task="spline").unwrapped
+                   task="waypoint-curve").unwrapped
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     done, elapsed = 0, 0.0

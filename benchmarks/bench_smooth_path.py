@@ -77,13 +77,13 @@ def main() -> None:
                       f"{100 * m['speed_rmse_rel']:8.2f} {m['completion_rate']:5.2f}")
             env.close()
             results[f"{name}/{label}"] = row
-        curve = data.task("waypoints").path
+        curve = data.task("waypoint-curve").path
         kappa = path_curvature(curve)
-        print(f"{name:5s} waypoint curve (task=\"planned-waypoints\"): curvature max "
+        print(f"{name:5s} waypoint curve (task=\"planned-waypoint-curve\"): curvature max "
               f"{kappa.max():.1f} 1/m")
         row = {"speed_mps": data.speed_mps, "curvature_max_per_m": float(kappa.max()),
                "curvature_p95_per_m": float(np.percentile(kappa, 95))}
-        env = make_scenario_env("nominal", robot=name, task=data.task("waypoints"))
+        env = make_scenario_env("nominal", robot=name, task=data.task("waypoint-curve"))
         for policy, make in (("reference", reference_policy), ("naive", naive_policy)):
             m = evaluate_episodes(env, make(env), 1, seed=0).metrics
             row[policy] = {k: m[k] for k in ("force_rmse_N", "path_rmse_m", "speed_rmse_rel",

@@ -24,12 +24,16 @@ from planners.programs import RasterPattern
 from planners.robot import ROBOT_URDFS, ToolSpec
 from surface_finish_env.mjcf import ContactParameters
 
-TASKS = ("planned", "planned-waypoints", "spline")
+TASKS = ("planned", "planned-waypoint-curve", "waypoint-curve")
 """Named tasks: the paper's pipeline, the optimizer's own Cartesian path at its v_d
 (``planned``; on a part planned on the fly, without the curvature bound, its waypoint curve:
 ``PlannedTaskData.default_path_source``); the same plan's waypoint curve at that v_d
-(``planned-waypoints``, see ``surface_finish_env.planned_task``); the waypoint curve at
-``path_speed_mps`` without planning (``spline``)."""
+(``planned-waypoint-curve``, see ``surface_finish_env.planned_task``); the waypoint curve at
+``path_speed_mps`` without planning (``waypoint-curve``). The waypoint curve is the arc-length
+path through the waypoints' TCP positions (``task.waypoint_curve_path``)."""
+
+RENAMED_TASKS = {"planned-waypoints": "planned-waypoint-curve", "spline": "waypoint-curve"}
+"""Task names of SurfaceFinish-v0, refused by name in v1 (one name per idea)."""
 
 
 def setting(default: Any, doc: str) -> Any:
@@ -131,7 +135,7 @@ class SetupConfig:
         None, "node spacing of a .npy height grid [m] (a .npz grid carries its axes)")
     task: Any = setting("planned", "the path: one of TASKS, a saved plan (.npz) or a "
                                    "FinishingTask")
-    path_speed_mps: float = setting(0.1, "tool speed of the 'spline' task [m/s]")
+    path_speed_mps: float = setting(0.1, "tool speed of the 'waypoint-curve' task [m/s]")
     force_target_N: float = setting(10.0, "normal force to hold, f_d [N]")
     control_rate_hz: float = setting(125.0, "control rate (a UR CB3 controller) [Hz]")
     physics_timestep_s: float = setting(
@@ -146,6 +150,9 @@ class SetupConfig:
             check_placement(self.placement)
         as_numbers("approach", self.approach,
                 "a sequence of 3 numbers (a direction in the part frame)")
+        if isinstance(self.task, str) and self.task in RENAMED_TASKS:
+            raise ValueError(f"task {self.task!r} is named {RENAMED_TASKS[self.task]!r} since "
+                             "SurfaceFinish-v1")
         if isinstance(self.task, str) and self.task not in TASKS \
                 and not self.task.endswith(".npz"):
             raise ValueError(f"unknown task {self.task!r}; valid tasks: {list(TASKS)}, a saved "

@@ -711,10 +711,10 @@ def make_task(config: SetupConfig, robot: RobotModel) -> FinishingTask:
     workpiece = resolve_workpiece(config)
     if isinstance(config.task, (str, Path)) and str(config.task).endswith(".npz"):
         return PlannedTaskData.load(config.task).task(workpiece=workpiece)
-    if config.task == "spline":
+    if config.task == "waypoint-curve":
         return spline_task(robot, config.path_speed_mps, workpiece=workpiece)
-    if config.task in ("planned", "planned-waypoints"):
-        source = None if config.task == "planned" else "waypoints"  # None: the plan's default
+    if config.task in ("planned", "planned-waypoint-curve"):
+        source = None if config.task == "planned" else "waypoint-curve"  # None: the plan's
         if _is_shipped_blade(config):
             return planned_task(robot.name, source)
         return plan_weave_task(robot, workpiece)[0].task(source, workpiece=workpiece)

@@ -26,7 +26,7 @@ from surface_finish_env.task import FinishingTask, waypoint_curve_path
 DEFAULT_TORQUE_FRACTION = 0.7
 
 
-PATH_SOURCES = ("waypoints", "trajectory")
+PATH_SOURCES = ("waypoint-curve", "trajectory")
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class PlannedTaskData:
       blade, whose waypoint curve has 6.2 1/m); planned with eq. 7 only it wiggles (up to
       ~40 1/m inside the 1 mm tube; docs/paper.md §2), and a reversal at a rest end is cut
       (``planners.cartesian_path.rest_end_reversals``).
-    - ``"waypoints"`` (``task="planned-waypoints"``): Algorithm 1 on the TCP poses of the
+    - ``"waypoint-curve"`` (``task="planned-waypoint-curve"``): Algorithm 1 on the TCP poses of the
       joint waypoints, which the optimal trajectory passes exactly; it is the curve the
       planner's path tolerance refers to (the optimal path stays within ``path_tolerance_m``
       = 1 mm of it).
@@ -65,8 +65,9 @@ class PlannedTaskData:
 
     @property
     def default_path_source(self) -> str:
-        """``"trajectory"`` where the plan bounds its path's curvature, else ``"waypoints"``."""
-        return "trajectory" if self.curvature_bounded else "waypoints"
+        """``"trajectory"`` where the plan bounds its path's curvature, else
+        ``"waypoint-curve"``."""
+        return "trajectory" if self.curvature_bounded else "waypoint-curve"
 
     def task(self, path_source: str | None = None,
              workpiece: Workpiece | None = None) -> FinishingTask:
@@ -75,7 +76,7 @@ class PlannedTaskData:
         ``workpiece`` (the part the plan was made for; default: the blade at the robot's
         default placement)."""
         path_source = self.default_path_source if path_source is None else path_source
-        if path_source == "waypoints":
+        if path_source == "waypoint-curve":
             robot = load_robot(self.robot)
             poses = [robot.tcp_pose(q) for q in self.waypoints_q]
             points = np.array([T.translation for T in poses])

@@ -75,12 +75,12 @@ def _metrics(task, **env_options) -> dict[str, dict[str, float]]:
     return out
 
 
-@pytest.mark.parametrize("task", ["planned", "planned-waypoints", "zigzag-25", "zigzag-45",
+@pytest.mark.parametrize("task", ["planned", "planned-waypoint-curve", "zigzag-25", "zigzag-45",
                                   "dome-weave"])
 def test_reference_at_least_as_good_as_naive_on_cornered_paths(task):
     path_task, env_options = task, {}
     if task == "dome-weave":
-        path_task = "spline"
+        path_task = "waypoint-curve"
         env_options = {"workpiece": "dome", "placement": None, "path_speed_mps": SPEED}
     if task.startswith("zigzag"):
         turn_deg = float(task.split("-")[1])

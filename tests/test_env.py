@@ -152,7 +152,7 @@ def test_non_finite_action_raises_before_reaching_mujoco(env, bad):
         (dict(render_mode="ascii"), r"valid: \[None, 'human', 'rgb_array'\]"),
         (dict(camera_name="ceiling"), r"unknown camera 'ceiling'; valid: \['overview'"),
         (dict(registration_rotation_rad=-0.1), "registration_rotation_rad"),
-        (dict(task="circle"), r"valid tasks: \['planned', 'planned-waypoints', 'spline'\], a"),
+        (dict(task="circle"), r"valid tasks: \['planned', 'planned-waypoint-curve', 'waypoint-curve'\], a"),
         (dict(force_bias_N=(1.0, 0.5)), "force_bias_N"),
         (dict(pad_stiffness_range_N_per_m=(0.0, 10.0)), "pad_stiffness_range_N_per_m"),
         (dict(max_path_error_m=0.005), "completion_path_error_m 0.01 m must not exceed"),
@@ -391,3 +391,10 @@ def test_the_old_version_is_refused_with_the_current_id():
     with pytest.raises(gym.error.Error, match="SurfaceFinish-v1"):
         gym.make("SurfaceFinish-v0")
     assert "## Version History" in surface_finish_env.SurfaceFinishEnv.__doc__
+
+
+@pytest.mark.parametrize("old, new", [("spline", "waypoint-curve"),
+                                      ("planned-waypoints", "planned-waypoint-curve")])
+def test_a_v0_task_name_is_refused_with_its_v1_name(old, new):
+    with pytest.raises(ValueError, match=f"named '{new}' since SurfaceFinish-v1"):
+        SurfaceFinishEnv(task=old)

@@ -33,7 +33,7 @@ def test_shipped_plan_matches_the_planner(shipped):
 
 def test_waypoint_path_passes_the_waypoints_at_v_d(shipped):
     robot = load_robot("ur10")
-    task = shipped.task("waypoints")
+    task = shipped.task("waypoint-curve")
     path = task.path
     assert path.speed_mps == shipped.speed_mps
     for q in shipped.waypoints_q:
@@ -55,7 +55,7 @@ def test_trajectory_path_is_smooth_and_near_the_waypoint_path(robot_name):
     ends included; Algorithm 1's spline through 20 samples per stage adds < 0.5 1/m (the
     margin to 2 x is the issue's acceptance bound, not a tuning)."""
     data = PlannedTaskData.load(shipped_task_file(robot_name))
-    curve, optimal = data.task("waypoints").path, data.task("trajectory").path
+    curve, optimal = data.task("waypoint-curve").path, data.task("trajectory").path
     s = np.linspace(0.0, optimal.duration_s, 8000)
     distance = np.array([curve.project(p).distance_m for p in optimal.position(s[::20])])
     assert distance.max() <= data.max_path_deviation_m + 1e-5 <= 1e-3 + 1e-5
@@ -69,5 +69,5 @@ def test_trajectory_path_is_smooth_and_near_the_waypoint_path(robot_name):
 
 
 def test_unknown_path_source_is_named(shipped):
-    with pytest.raises(ValueError, match=r"valid: \['waypoints', 'trajectory'\]"):
+    with pytest.raises(ValueError, match=r"valid: \['waypoint-curve', 'trajectory'\]"):
         shipped.task("straight")

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             check_output_path(args.json, (".json",), what="--json")
         options = {} if args.workpiece is None else {"workpiece": args.workpiece,
-                                                     "task": "spline"}
+                                                     "task": "waypoint-curve"}
         env = SurfaceFinishEnv(robot=args.robot, **options)
     except (OutputPathError, ValueError) as exc:
         return fail("bench", exc)
