@@ -183,3 +183,56 @@ def evaluate_episodes_parallel(
         bar.update(1)
     bar.close()
     return merge_results([by_seed[s] for s in seeds])
+
+
+class _EpisodeWorker:
+    """A Ray actor's state for ``evaluate_episodes_ray``: its own env and policy."""
+
+    def __init__(self, factory: Any) -> None:
+        self.env, self.policy = factory()
+
+    def episode(self, seed: int):
+        return evaluate_episodes(self.env, self.policy, 1, seed)
+
+
+def evaluate_episodes_ray(factory: Any, episodes: int = 1, seed: int = 0, workers: int = 2,
+                          address: str | None = None, first_episode: Any = None,
+                          record_frames_every: int = 0, cpus_per_worker: float = 1.0):
+    """``evaluate_episodes_parallel`` with Ray actors as the workers, on a
+    local Ray (``address`` None: started and stopped here) or a cluster (``check_address``):
+    ``workers`` actors each build their env and policy with ``factory()`` (picklable), episode
+    i runs on seed ``seed + i``, and the results are merged in seed order (the serial run's
+    metrics). ``first_episode``: an (env, policy) of this process for episode 0 (frames)."""
+    from baselines.ray_cluster import check_address, check_ray, connect_ray
+
+    if int(workers) < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if int(episodes) < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    check_ray()
+    check_address(address)
+    seeds = list(range(seed, seed + episodes))
+    remote_seeds = seeds[1:] if first_episode is not None else seeds
+    import ray
+    from ray.util import ActorPool
+
+    connect_ray(address)
+    try:
+        results = []
+        if remote_seeds:
+            actor = ray.remote(num_cpus=cpus_per_worker)(_EpisodeWorker)
+            pool = ActorPool([actor.remote(factory)
+                              for _ in range(min(int(workers), len(remote_seeds)))])
+            pending = pool.map(lambda a, s: a.episode.remote(s), remote_seeds)  # in order
+            if first_episode is not None:
+                env, policy = first_episode
+                results.append(evaluate_episodes(env, policy, 1, seed,
+                                                 record_frames_every=record_frames_every))
+            results.extend(pending)
+        else:
+            env, policy = first_episode
+            results.append(evaluate_episodes(env, policy, 1, seed,
+                                             record_frames_every=record_frames_every))
+    finally:
+        ray.shutdown()
+    return merge_results(results)

@@ -91,7 +91,7 @@ def finish_part(robot: RobotModel, workpiece: Workpiece,
                 progress: Callable[[str], None] | None = None) -> FinishResult:
     """Program → plan → reference run → removal map on ``workpiece`` (module docstring).
 
-    ``executor``: where the pieces are planned (e.g. ``baselines.ray_tasks.RayTaskExecutor``;
+    ``executor``: where the pieces are planned (e.g. ``baselines.ray_cluster.RayTaskExecutor``;
     ``None``: ``settings.workers`` local processes). ``progress`` receives a line per phase
     and per planned piece or solver second.
 

@@ -29,9 +29,7 @@ Ray is imported inside the functions: importing this module needs no Ray; a miss
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import re
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -40,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from baselines.files import claim_output_dir, write_json, write_text, write_with
+from baselines.ray_cluster import check_address, check_ray, connect_ray
 from baselines.residual import ResidualSettings
 from baselines.training import EVAL_METRICS, TrainingSettings
 from planners.parts import DEFAULT_PART
@@ -50,38 +49,6 @@ envs' seeds (seed + i) and the periodic evaluations' (``TrainingSettings.eval_se
 SCORED = (*EVAL_METRICS, "return_mean")
 SWEEP_FILES = ("sweep.json", "sweep.md", "learning_curve.png", "trials", "ray")
 """What ``run_sweep`` writes into its output folder."""
-INSTALL_HINT = "pip install -e '.[scale]'"
-_ADDRESS = re.compile(r"^(auto|local|(ray://)?[A-Za-z0-9_.\-\[\]:]+:\d+)$")
-
-
-class ScaleExtraMissingError(ImportError):
-    """Ray Tune (the ``scale`` extra) is not installed."""
-
-
-class RayAddressError(ValueError):
-    """``address`` is not a Ray address, or no Ray cluster answers there."""
-
-
-def check_ray() -> None:
-    """``ScaleExtraMissingError`` unless ``ray.tune`` can be imported."""
-    if importlib.util.find_spec("ray") is None:
-        raise ScaleExtraMissingError(f"sweeps need Ray Tune, which is not installed: "
-                                     f"{INSTALL_HINT} (or pip install 'ray[tune]')")
-    try:
-        import ray.tune  # noqa: F401
-    except ImportError as exc:
-        raise ScaleExtraMissingError(f"Ray is installed but ray.tune cannot be imported ({exc})"
-                                     f": {INSTALL_HINT}") from exc
-
-
-def check_address(address: str | None) -> str | None:
-    """``address`` if it has the form of a Ray address (``auto``, ``local``, ``HOST:PORT``,
-    ``ray://HOST:PORT``) or is None; ``RayAddressError`` otherwise."""
-    if address is None or _ADDRESS.match(address):
-        return address
-    raise RayAddressError(f"--address {address!r} is not a Ray address: use auto (the cluster "
-                          "started on this machine with `ray start --head`), HOST:PORT (its "
-                          "GCS address) or ray://HOST:PORT (Ray Client, port 10001)")
 
 
 @dataclass(frozen=True)
@@ -230,23 +197,6 @@ def sweep_trial(config: dict[str, Any], settings: SweepSettings) -> None:
         "eval_base_json": json.dumps(result.base_metrics),
         "heldout_json": json.dumps(scores),
     })
-
-
-def connect_ray(address: str | None) -> None:
-    """Join the Ray cluster at ``address`` (``None``: a new local Ray); ``RayAddressError``
-    naming the address where that fails."""
-    import ray
-
-    kwargs = {"include_dashboard": False, "configure_logging": False, "log_to_driver": True}
-    try:
-        # "local": always a new Ray here (None would join a cluster found on this machine)
-        ray.init(address=address or "local", **kwargs)
-    except (ConnectionError, ValueError, RuntimeError, TimeoutError) as exc:
-        ray.shutdown()
-        raise RayAddressError(f"cannot connect to Ray at --address {address}: "
-                              f"{type(exc).__name__}: {exc} (start a cluster with "
-                              "`ray start --head`, or leave --address out for a local Ray)"
-                              ) from exc
 
 
 def run_sweep(settings: SweepSettings) -> dict[str, Any]:
@@ -467,58 +417,3 @@ def write_reports(report: dict[str, Any], out: Path) -> list[Path]:
             title=f"{report['training']['algo'].upper()} residual on "
                   f"{report['residual']['base']}: periodic evaluations over seeds"))
     return files
-
-
-class _EpisodeWorker:
-    """A Ray actor's state for ``evaluate_episodes_ray``: its own env and policy."""
-
-    def __init__(self, factory: Any) -> None:
-        self.env, self.policy = factory()
-
-    def episode(self, seed: int):
-        from baselines.evaluation import evaluate_episodes
-
-        return evaluate_episodes(self.env, self.policy, 1, seed)
-
-
-def evaluate_episodes_ray(factory: Any, episodes: int = 1, seed: int = 0, workers: int = 2,
-                          address: str | None = None, first_episode: Any = None,
-                          record_frames_every: int = 0, cpus_per_worker: float = 1.0):
-    """``baselines.evaluation.evaluate_episodes_parallel`` with Ray actors as the workers, on a
-    local Ray (``address`` None: started and stopped here) or a cluster (``check_address``):
-    ``workers`` actors each build their env and policy with ``factory()`` (picklable), episode
-    i runs on seed ``seed + i``, and the results are merged in seed order (the serial run's
-    metrics). ``first_episode``: an (env, policy) of this process for episode 0 (frames)."""
-    from baselines.evaluation import evaluate_episodes, merge_results
-
-    if int(workers) < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    if int(episodes) < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    check_ray()
-    check_address(address)
-    seeds = list(range(seed, seed + episodes))
-    remote_seeds = seeds[1:] if first_episode is not None else seeds
-    import ray
-    from ray.util import ActorPool
-
-    connect_ray(address)
-    try:
-        results = []
-        if remote_seeds:
-            actor = ray.remote(num_cpus=cpus_per_worker)(_EpisodeWorker)
-            pool = ActorPool([actor.remote(factory)
-                              for _ in range(min(int(workers), len(remote_seeds)))])
-            pending = pool.map(lambda a, s: a.episode.remote(s), remote_seeds)  # in order
-            if first_episode is not None:
-                env, policy = first_episode
-                results.append(evaluate_episodes(env, policy, 1, seed,
-                                                 record_frames_every=record_frames_every))
-            results.extend(pending)
-        else:
-            env, policy = first_episode
-            results.append(evaluate_episodes(env, policy, 1, seed,
-                                             record_frames_every=record_frames_every))
-    finally:
-        ray.shutdown()
-    return merge_results(results)

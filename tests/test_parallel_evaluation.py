@@ -94,7 +94,7 @@ HAVE_RAY = importlib.util.find_spec("ray") is not None
 @pytest.mark.skipif(not HAVE_RAY, reason="ray is not installed (the scale extra: "
                     "pip install -e '.[scale]')")
 def test_workers_as_ray_actors_give_the_serial_metrics():
-    from baselines.sweep import evaluate_episodes_ray
+    from baselines.evaluation import evaluate_episodes_ray
 
     env, policy = load_policy("reference", SCENARIO)
     serial = evaluate_episodes(env, policy, 3, SEED)

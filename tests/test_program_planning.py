@@ -248,7 +248,7 @@ def test_ray_tasks_give_the_same_plan(robot, program, planned):
     """The pieces as Ray tasks on a local Ray (the executor ``finish --address`` builds): the
     same IPOPT runs as in this process, so the same plan."""
     pytest.importorskip("ray")
-    from baselines.ray_tasks import RayTaskExecutor
+    from baselines.ray_cluster import RayTaskExecutor
 
     joined, _, pieces, flags = planned
     executor = RayTaskExecutor("local", num_cpus_per_task=1.0)

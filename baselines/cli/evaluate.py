@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--episodes must be >= 1")
         check_seed(args.seed, "--seed")
         if args.address is not None:
-            from baselines.sweep import check_address, check_ray
+            from baselines.ray_cluster import check_address, check_ray
 
             check_ray()
             check_address(args.address)
@@ -103,7 +103,7 @@ def _evaluate(args: argparse.Namespace, env, policy, fps: float) -> int:
 
         factory = functools.partial(load_policy, args.policy, args.scenario, robot=args.robot)
         if args.address is not None:
-            from baselines.sweep import evaluate_episodes_ray
+            from baselines.evaluation import evaluate_episodes_ray
 
             result = evaluate_episodes_ray(
                 factory, args.episodes, args.seed, workers,

@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     executor = None
     try:
         if args.address is not None:
-            from baselines.ray_tasks import RayTaskExecutor
+            from baselines.ray_cluster import RayTaskExecutor
 
             executor = RayTaskExecutor(args.address)
         with staged_output_folder(args.out, "finish", args.overwrite) as stage:
@@ -154,7 +154,7 @@ def _check_address(address: str | None) -> None:
     """Ray installed and ``address`` well-formed, before any work (``ValueError``)."""
     if address is None:
         return
-    from baselines.sweep import ScaleExtraMissingError, check_address, check_ray
+    from baselines.ray_cluster import ScaleExtraMissingError, check_address, check_ray
 
     try:
         check_ray()

@@ -77,15 +77,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from baselines.cli.common import check_seed
     from baselines.files import OutputPathError
+    from baselines.ray_cluster import RayAddressError, ScaleExtraMissingError, check_ray
     from baselines.residual import ResidualSettings
-    from baselines.sweep import (
-        RayAddressError,
-        ScaleExtraMissingError,
-        SweepSettings,
-        check_ray,
-        prepare_sweep_dir,
-        run_sweep,
-    )
+    from baselines.sweep import SweepSettings, prepare_sweep_dir, run_sweep
     from baselines.training import TrainingSettings
 
     try:
