@@ -211,3 +211,37 @@ def test_landing_speed_and_time_are_the_docstrings():
                  f"{height / v_free:.2f} s",
                  f"k_fp f_d ({v_free * 1e3:.0f} mm/s"):
         assert text in landing.__doc__, text
+
+
+def test_tracking_gains_take_over_bumplessly_after_the_contact_settles():
+    """The contact-phase schedule (``tracking_gain_scale``): landing gains until the force
+    has stayed within the band for ``settle_s`` in contact, then a blend to the scaled gains
+    over ``handover_s`` in which v_f moves only by what the P gain's rise does to f_e (the
+    integral's share k_fd f_i is continuous), and back to the landing gains on contact loss."""
+    g = ControllerGains()
+    scale, settle, handover = 4.0, 0.2, 0.1
+    loop = ImpedanceForceControl(g.k_fp, g.k_fd, F_D, g.force_integral_limit_N_s,
+                                 g.force_integral_band_N, scale, settle, handover)
+    f = F_D + 0.5  # inside the band
+    steps_to_settle = int(round(settle / DT))
+    for _ in range(steps_to_settle - 1):
+        loop.update(f, True, DT)
+    assert loop.gain_factor == 1.0  # still landing gains
+    integral_share = []
+    for _ in range(int(round(handover / DT)) + 3):
+        loop.update(f, True, DT)
+        integral_share.append(loop.k_fd * loop.force_integral_N_s)
+    assert loop.gain_factor == pytest.approx(scale)
+    # bumpless: per step the integral's share moves by k_fd f_e dt only (no jump from the
+    # rescaling), and the P share by the gain's rise on the same f_e
+    steps = np.diff(integral_share)
+    assert np.all(np.abs(steps) <= scale * g.k_fd * 0.5 * DT * (1 + 1e-9))
+    loop.update(0.0, False, DT)  # lifted off
+    assert loop.gain_factor == 1.0
+    assert ImpedanceForceControl(g.k_fp, g.k_fd, F_D, 1.0).gain_factor == 1.0  # paper: one set
+
+
+def test_the_paper_gains_are_the_defaults_without_the_schedule():
+    assert ControllerGains.paper().tracking_gain_scale == 1.0
+    with pytest.raises(ValueError, match="tracking_gain_scale"):
+        ControllerGains(tracking_gain_scale=0.5)

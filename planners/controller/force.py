@@ -41,25 +41,58 @@ from math import isfinite
 
 
 class ImpedanceForceControl:
-    """Eq. 33 with a conditionally integrated, clamped f_i."""
+    """Eq. 33 with a conditionally integrated, clamped f_i, and its gains scheduled by the
+    contact phase (``tracking_gain_scale``; 1: the paper's one set of gains).
+
+    Landing and touch-down run on (k_fp, k_fd): the soft loop whose build-up from 0 N is
+    monotone. Once the contact has settled (in contact and |f_e| within the integral band for
+    ``settle_s``), both gains rise to ``tracking_gain_scale`` × theirs over ``handover_s``: the
+    stiff loop that tracks. The hand-over is bumpless: where k_fd changes, f_i is rescaled so
+    that the integral's share of v_f, k_fd f_i, is continuous, and the proportional share
+    changes with f_e inside the band. Losing contact returns to the landing gains, so every
+    touch-down is soft.
+    """
 
     def __init__(
         self, k_fp: float, k_fd: float, force_target_N: float, integral_limit_N_s: float,
-        integral_band_N: float = float("inf"),
+        integral_band_N: float = float("inf"), tracking_gain_scale: float = 1.0,
+        settle_s: float = 0.0, handover_s: float = 0.0,
     ) -> None:
         for name, value in (("k_fp", k_fp), ("k_fd", k_fd), ("force_target_N", force_target_N),
-                            ("integral_limit_N_s", integral_limit_N_s)):
+                            ("integral_limit_N_s", integral_limit_N_s),
+                            ("settle_s", settle_s), ("handover_s", handover_s)):
             if not (isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value}")
-        self.k_fp = float(k_fp)  # [(m/s)/N]
-        self.k_fd = float(k_fd)  # [(m/s)/(N s)]
+        if not (isfinite(tracking_gain_scale) and tracking_gain_scale >= 1.0):
+            raise ValueError(f"tracking_gain_scale must be finite and >= 1, got "
+                             f"{tracking_gain_scale}")
+        self.landing_k_fp = float(k_fp)  # [(m/s)/N]
+        self.landing_k_fd = float(k_fd)  # [(m/s)/(N s)]
         self.force_target_N = float(force_target_N)  # f_d [N]
         self.integral_limit_N_s = float(integral_limit_N_s)  # |f_i| bound [N s]
         self.integral_band_N = float(integral_band_N)  # integrate only while |f_e| <= band [N]
+        self.tracking_gain_scale = float(tracking_gain_scale)
+        self.settle_s = float(settle_s)  # [s] settled in the band before the hand-over
+        self.handover_s = float(handover_s)  # [s] blend from landing to tracking gains
         self.reset()
 
     def reset(self) -> None:
         self.force_integral_N_s = 0.0  # f_i [N s]
+        self._settled_s = 0.0  # time in contact within the band [s]
+        self.tracking_share = 0.0  # 0: landing gains, 1: tracking gains
+
+    @property
+    def gain_factor(self) -> float:
+        """The factor on (k_fp, k_fd) now: 1 landing, ``tracking_gain_scale`` tracking."""
+        return 1.0 + (self.tracking_gain_scale - 1.0) * self.tracking_share
+
+    @property
+    def k_fp(self) -> float:
+        return self.landing_k_fp * self.gain_factor
+
+    @property
+    def k_fd(self) -> float:
+        return self.landing_k_fd * self.gain_factor
 
     def velocity(self, normal_force_N: float) -> float:
         """v_f [m/s] (+ into the surface) for f_c [N] at the current f_i (eq. 33)."""
@@ -67,12 +100,30 @@ class ImpedanceForceControl:
                 - self.k_fd * self.force_integral_N_s)
 
     def update(self, normal_force_N: float, integrate: bool, dt: float) -> float:
-        """v_f [m/s] for f_c [N], then f_i += f_e dt [s] if ``integrate`` (in contact)."""
+        """v_f [m/s] for f_c [N], then f_i += f_e dt [s] if ``integrate`` (in contact), and
+        the contact phase advanced (class docstring)."""
         if not isfinite(normal_force_N):
             raise ValueError(f"normal_force_N must be finite, got {normal_force_N}")
+        error = normal_force_N - self.force_target_N
+        self._schedule(integrate, abs(error) <= self.integral_band_N, dt)
         v_f = self.velocity(normal_force_N)
-        if integrate and abs(normal_force_N - self.force_target_N) <= self.integral_band_N:
+        if integrate and abs(error) <= self.integral_band_N:
             lim = self.integral_limit_N_s
-            f_i = self.force_integral_N_s + (normal_force_N - self.force_target_N) * dt
+            f_i = self.force_integral_N_s + error * dt
             self.force_integral_N_s = min(max(f_i, -lim), lim)
         return v_f
+
+    def _schedule(self, in_contact: bool, in_band: bool, dt: float) -> None:
+        if self.tracking_gain_scale == 1.0:
+            return
+        before = self.gain_factor
+        if not in_contact:
+            self._settled_s, self.tracking_share = 0.0, 0.0
+        else:
+            self._settled_s = self._settled_s + dt if in_band or self.tracking_share > 0.0 \
+                else 0.0
+            if self._settled_s >= self.settle_s:
+                step = 1.0 if self.handover_s == 0.0 else dt / self.handover_s
+                self.tracking_share = min(1.0, self.tracking_share + step)
+        # bumpless: k_fd f_i, the integral's share of v_f, is continuous
+        self.force_integral_N_s *= before / self.gain_factor

@@ -74,6 +74,13 @@ class ControllerGains:
     k_fd: float = 2e-2  # [(m/s)/(N s)]
     force_integral_limit_N_s: float = 1.0  # |f_i| bound [N s] (k_fd f_i <= 20 mm/s)
     force_integral_band_N: float = 2.0  # integrate f_e only while |f_e| <= band [N]
+    # Gains scheduled by the contact phase (force.py, ImpedanceForceControl; derivation and
+    # tuning: docs/paper.md, "The force loop scheduled by contact phase"): k_fp and k_fd above
+    # land and touch down; once the contact has settled they rise by this factor, bumplessly,
+    # for tracking. 1: one set of gains, the paper's eq. 33 (``ControllerGains.paper()``).
+    tracking_gain_scale: float = 1.0  # [-], >= 1
+    tracking_settle_s: float = 0.2  # in contact within the band this long first [s]
+    tracking_handover_s: float = 0.1  # blend time from landing to tracking gains [s]
     # Landing out of contact (landing.py: from 10 mm above, lands at
     # ``landing_speed_mps`` after 1.2 s).
     landing_speed_mps: float = 3e-3  # normal speed near and below the planned surface [m/s]
@@ -104,7 +111,16 @@ class ControllerGains:
                     raise ValueError(f"ControllerGains.beta_s must be < 0 [1/s], got {value}")
             elif value < 0.0:
                 raise ValueError(f"ControllerGains.{f.name} must be >= 0, got {value}")
+        if self.tracking_gain_scale < 1.0:
+            raise ValueError(f"ControllerGains.tracking_gain_scale must be >= 1, got "
+                             f"{self.tracking_gain_scale}")
         for name in ("projection_window_m", "sigma_threshold", "landing_speed_max_mps",
                      "heading_rate_max_rad_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"ControllerGains.{name} must be > 0, got {getattr(self, name)}")
+
+    @classmethod
+    def paper(cls) -> ControllerGains:
+        """The defaults with the force loop of the paper's eq. 33: one set of gains in every
+        contact phase (no tracking gains)."""
+        return cls(tracking_gain_scale=1.0)
