@@ -63,6 +63,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--waypoint-spacing", type=float, default=defaults.waypoint_spacing_m,
                    metavar="M", help=f"max waypoint distance on a pass [m] (default: "
                                      f"{defaults.waypoint_spacing_m})")
+    p.add_argument("--gap-size", type=float, default=defaults.gap_size_m, metavar="M",
+                   help="a scan's unmeasured spots up to this wide are finished over, wider "
+                        "ones are holes [m] (default: the contact diameter, "
+                        f"{defaults.gap_size:g} m)")
+    p.add_argument("--fill-gaps", action="store_true",
+                   help="finish over every unmeasured spot of a scan (none is a hole)")
     p.add_argument("--count", type=positive_int, default=None,
                    help=f"weave: number of waypoints (default: {settings.weave_count})")
     p.add_argument("--intervals-per-stage", type=positive_int,
@@ -113,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
             pattern=args.pattern,
             raster=RasterPattern(step_over_m=args.step_over, margin_m=args.margin,
                                  direction_rad=args.direction, turn=args.turn,
-                                 waypoint_spacing_m=args.waypoint_spacing),
+                                 waypoint_spacing_m=args.waypoint_spacing,
+                                 gap_size_m=args.gap_size, fill_gaps=args.fill_gaps),
             intervals_per_stage=args.intervals_per_stage, torque_fraction=args.torque_fraction,
             solver=args.solver, workers=args.workers,
             **({} if args.count is None else {"weave_count": args.count}))

@@ -16,7 +16,9 @@ In the surface frame (z along the approach direction), ``ScanCleaning``'s steps:
    ``support_fraction`` of the scan's typical (1/2: the edge of the data) form the region;
    holes in it up to ``max_hole_m`` across are filled (minimum-curvature fill), a wider one
    means the scan does not cover its region (``SparseDataError``), as does a median point
-   spacing above ``max_point_spacing_m`` or fewer than ``min_points`` points.
+   spacing above ``max_point_spacing_m`` or fewer than ``min_points`` points. The surface
+   remembers the gaps it filled (``scan_gaps.GappedSplineSurface``): the raster finishes over
+   the small ones and treats the others as holes (``RasterPattern.gap_size_m``, ``fill_gaps``).
 
 More than ``max_rejected_fraction`` of the points off the fitted surface means several layers
 (a scan from all sides): ``NotAHeightFunctionError``.
@@ -38,7 +40,8 @@ from planners.parts.height_grid_file import MAX_FILL_HOLE_M
 from planners.parts.loaded_surface import LoadedSurface
 from planners.parts.local_fit import LocalFit, local_quadratic_fit
 from planners.parts.scan_file import read_points
-from planners.parts.spline_surface import SplineSurface
+from planners.parts.scan_gaps import with_gaps
+from planners.parts.spline_surface import PAD_CELLS, SplineSurface
 from planners.parts.units import check_plausible_extent
 
 _MAD_TO_SIGMA = 1.4826  # robust standard deviation per median absolute deviation (Gaussian)
@@ -195,11 +198,17 @@ def load_scan_surface(path: str | Path, *, units: str = "m",
                       array: np.ndarray | None = None) -> LoadedSurface:
     """The surface of a scan file (``scan_file``) seen from ``approach`` (part frame), cleaned
     and smoothed (module docstring), as a ``SplineSurface`` in the surface frame
-    ``approach_rotation(approach)``. ``array``: the points when the caller has read them."""
+    ``approach_rotation(approach)`` that lists the gaps it filled (a ``GappedSplineSurface``;
+    ``diagnostics["largest_gap_m"]``: the widest one's size, 0 without). ``array``: the points
+    when the caller has read them."""
     path = Path(path)
     R_part_surface = approach_rotation(approach, path)
     points = read_points(path, units=units, array=array)
     check_plausible_extent(points, units, path)
     x, y, z, footprint, diagnostics = scan_heights(points @ R_part_surface, path, cleaning)
-    surface = SplineSurface.from_samples(x, y, z, footprint, name=str(path))
+    surface = SplineSurface.from_samples(x, y, z, footprint, pad_cells=PAD_CELLS, name=str(path))
+    gaps = enclosed_holes(np.isfinite(z), x, y)
+    surface = with_gaps(surface, gaps, PAD_CELLS)
+    diagnostics["largest_gap_m"] = max((gap.diameter_m for gap in gaps), default=0.0)
     return LoadedSurface(surface, R_part_surface, str(path), "scan", diagnostics)
+

@@ -22,6 +22,7 @@ from planners.programs.raster import (
     raster_path,
     raster_waypoints,
 )
+from planners.programs.raster_regions import RasterGap
 from planners.programs.weave import (
     DEFAULT_WAYPOINT_COUNT,
     WeavePattern,
@@ -39,6 +40,7 @@ __all__ = [
     "FinishingPath",
     "JointWaypoints",
     "RasterError",
+    "RasterGap",
     "RasterGeometryError",
     "RasterPath",
     "RasterPattern",

@@ -2,26 +2,41 @@
 
 Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, y)):
 
-- **Region**: the footprint points at least ``margin_m`` from its edge
-  (``HeightSurface.inside(x, y, margin_m)``).
+- **Region**: the footprint points at least ``margin_m`` from its edge, holes included
+  (``HeightSurface.edge_distance_m``); a scan's gaps wider than ``gap_size_m`` (default: the
+  contact diameter 2a) are holes too unless ``fill_gaps``, the smaller ones are finished over
+  and listed (``RasterPath.gaps``; ``raster_regions``).
 - **Passes** run along the plan direction d = (cos θ, sin θ) (θ = ``direction_rad``; default:
   the footprint's long axis). With u the plan coordinate along d and c across it, pass k is a
   curve c_k(u): neighbouring passes are ``step_over_m`` apart *measured on the surface,
   perpendicular to the pass* (the cross-section arc ∫ √(1 + (∂h/∂c)²) dc at u = const, divided by
   the factor that takes it perpendicular to a pass that is not straight along u), so a sloped part
   gets the same step-over as a flat one. The passes are centred on the region (the leftover width is
-  split between both sides at the region's middle u) and each runs over the u-interval where it is
-  inside the region, so every pass point is ≥ ``margin_m`` from the footprint's edge.
-- **Snake order**: pass k+1 runs opposite to pass k; a **turn** joins the end of one to the
-  start of the next beyond the pass ends (in the margin band): ``"semicircle"`` (a half circle
-  on the segment between the two pass ends, in the plan) or ``"u"`` (straight legs of half the
-  ends' distance along the travel, then the half circle). Turn points must lie on the part.
+  split between both sides at the region's middle u) and each runs over the u-intervals where it
+  is inside the region (one pass per interval: a line split by a hole or a bay of the outline
+  gives several), so every pass point is ≥ ``margin_m`` from the footprint's edge (up to a dip
+  to half of it, shorter than the spot radius, at a ragged sampled edge:
+  ``raster_regions.pass_pieces``).
+- **Cells and snake order**: the passes form boustrophedon cells (consecutive lines whose
+  pieces continue one another one to one, ``raster_regions.cells``); in a cell pass j+1 runs
+  opposite to pass j and a **turn** joins the end of one to the start of the next beyond the
+  pass ends (in the margin band): ``"semicircle"`` (a half circle on the segment between the
+  two pass ends, in the plan) or ``"u"`` (straight legs of half the ends' distance along the
+  travel, then the half circle). A turn stays on the part and min(margin/2, a) off its
+  holes; where the turn on the ends' chord does not (or the ends lie more than
+  a step-over apart along the passes), the turn is made at the farther end (the nearer pass
+  continued along its line), else at the nearer end, else both ends move inward by ½, 1, 2,
+  ... step-overs (``RasterPath.end_trims_m``); where nothing fits, the cell is split there.
+- **Joins**: the cells run in turn (the nearest next, greedy), each joined to the next by a
+  move in contact along the part (``raster_regions.join_path``: straight where it keeps the
+  margin from the edge, else around the holes on a grid of the region), its points flagged
+  ``in_join`` and off the passes (``stage_on_pass`` is False there).
 - **Waypoints**: equal arc length on each pass (at most ``waypoint_spacing_m`` apart, on the
   surface), plus graded ones near each pass end (3, 9, 27, ... times the turn's point spacing
   from the end, below half the pass spacing), ``turn_waypoints`` interior points on each turn.
   Without the graded ones the cubic spline of the waypoint curve rings where the dense turn
-  meets the sparse pass and takes the pass off its line (2.4 mm on the saddle at 0.1 m spacing:
-  the removal map's CoV 0.22 against 0.06 with them).
+  meets the sparse pass and takes the pass off its line, which shows in the removal map's
+  uniformity (measured: docs/finishing.md, "What made these figures").
 - **Tool frames**: z into the surface (−normal); with ``hold_roll`` (default) the tool y axis
   is the pass direction d projected onto the tangent plane everywhere, passes back and turns
   included: the pad is axisymmetric, so the wrist does not turn over at each turn. Without it
@@ -33,8 +48,9 @@ Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, 
 
 Errors, all before any solve: ``StepOverError`` (step-over above the pad's contact diameter),
 ``EmptyRegionError`` (the margin leaves no region, or no pass fits), ``RasterGeometryError``
-(a pass crosses a gap of the region, a turn leaves the part), ``UnreachablePassError`` (IK,
-naming the pass, or a last joint without room for the run's turns).
+(only where two cells cannot be joined on the part at all), ``UnreachablePassError`` (IK,
+naming the pass, turn or join, or a last joint without room for the run's turns). What the
+raster does with holes, gaps and margins: docs/regions.md.
 """
 
 from __future__ import annotations
@@ -51,15 +67,22 @@ from planners.programs.joint_waypoints import (
     UnreachableWaypointError,
     joint_waypoints,
 )
+from planners.programs.raster_regions import (
+    RasterGap,
+    cells,
+    join_path,
+    pass_pieces,
+    region_edge,
+)
 from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M, RobotModel
 from planners.trajectory import waypoint_curve
 
 DEFAULT_OVERLAP = 0.7
 """Share of the contact diameter two neighbouring passes overlap: step-over = (1 − 0.7)·2a =
 0.6 a. The cross-pass CoV of a Hertzian spot (``surface_finish_env.removal.cross_pass_cov``) is
-0.017 there, 0.036 at 0.8 a and 0.21 at a, without feed; with the feed (v/(ωa) = 0.13 on the blade,
-the snake's passes alternating direction shift the removal to alternate sides) 0.06 at 0.6 a
-against 0.13 at 0.8 a."""
+lowest there once the feed is counted (v/(ωa) on the blade: the snake's passes alternating
+direction shift the removal to alternate sides), while 0.8 a is best without feed; the table
+is in docs/finishing.md, "The step-over"."""
 
 TURN_SHAPES = ("semicircle", "u")
 
@@ -67,6 +90,9 @@ _COAXIAL = 0.999  # |last joint axis · tool z| above which the last joint rolls
 _WRIST_MARGIN_RAD = 0.1  # kept from the last joint's limits by the run's wrist angles
 _DENSE_STEP_M = 5e-4  # plan sampling of the pass curves and the cross-section arc
 _GRADING = 3.0  # ratio of successive waypoint distances from a pass end
+_SLOPE_WINDOW_M = 5e-3  # half width of the window a line's plan slope is taken over
+_CHECK_POINTS = 48  # interior points a turn is checked at against the region's edge
+_PASS, _TURN, _JOIN = 0, 1, 2  # what a program point is
 
 
 class RasterError(ValueError):
@@ -83,7 +109,7 @@ class EmptyRegionError(RasterError):
 
 
 class RasterGeometryError(RasterError):
-    """A pass crosses a gap of the region, or a turn leaves the part."""
+    """Two cells of the region cannot be joined by a move on the part."""
 
 
 class UnreachablePassError(UnreachableWaypointError):
@@ -105,6 +131,8 @@ class RasterPattern:
     waypoint_spacing_m: float = 0.05  # max surface distance between pass waypoints
     turn_waypoints: int = 5  # interior waypoints on each turn
     hold_roll: bool = True  # tool y along the pass direction everywhere (no wrist turn-over)
+    gap_size_m: float | None = None  # scan gaps up to this wide are finished over; None: 2 a
+    fill_gaps: bool = False  # finish over every gap of a scan (none is a hole)
 
     def __post_init__(self) -> None:
         for name in ("contact_spot_radius_m", "waypoint_spacing_m"):
@@ -128,6 +156,9 @@ class RasterPattern:
                              f"{self.direction_rad}")
         if self.turn not in TURN_SHAPES:
             raise ValueError(f"RasterPattern.turn must be one of {TURN_SHAPES}, got {self.turn!r}")
+        if self.gap_size_m is not None and not (math.isfinite(self.gap_size_m)
+                                                 and self.gap_size_m >= 0.0):
+            raise ValueError(f"RasterPattern.gap_size_m must be >= 0, got {self.gap_size_m}")
         if not (isinstance(self.turn_waypoints, int) and self.turn_waypoints >= 1):
             raise ValueError(f"RasterPattern.turn_waypoints must be an int >= 1, got "
                              f"{self.turn_waypoints!r}")
@@ -138,6 +169,13 @@ class RasterPattern:
         if self.step_over_m is not None:
             return self.step_over_m
         return (1.0 - self.overlap) * 2.0 * self.contact_spot_radius_m
+
+    @property
+    def gap_size(self) -> float:
+        """The widest scan gap finished over [m] (the given one, or the contact diameter)."""
+        if self.gap_size_m is not None:
+            return self.gap_size_m
+        return 2.0 * self.contact_spot_radius_m
 
 
 @dataclass(frozen=True)
@@ -151,10 +189,30 @@ class RasterPath:
     step_over_m: float  # on the surface [m]
     direction_part: np.ndarray  # (2,) unit pass direction d in the surface frame's x-y plane
     pattern: RasterPattern
+    cell_index: np.ndarray | None = None  # (N,) int: the cell of a pass or turn point, −1 in joins
+    in_join: np.ndarray | None = None  # (N,) bool: the point is on a join between two cells
+    end_trims_m: np.ndarray | None = None  # (passes, 2): start, end moved inward for a turn [m]
+    gaps: tuple[RasterGap, ...] = ()  # the scan's gaps and how the raster treats them
 
     @property
     def n_passes(self) -> int:
         return int(self.pass_index.max()) + 1
+
+    @property
+    def n_cells(self) -> int:
+        """Boustrophedon cells (snakes) of the program, joined by moves on the part."""
+        return 1 if self.cell_index is None else int(self.cell_index.max()) + 1
+
+    @property
+    def filled_gaps(self) -> tuple[RasterGap, ...]:
+        """The scan's gaps the passes run straight over (up to ``gap_size`` wide, or all with
+        ``fill_gaps``)."""
+        return tuple(gap for gap in self.gaps if gap.finished_over)
+
+    @property
+    def gap_holes(self) -> tuple[RasterGap, ...]:
+        """The scan's gaps the raster goes around as holes, margin included."""
+        return tuple(gap for gap in self.gaps if not gap.finished_over)
 
     def stage_on_pass(self) -> np.ndarray:
         """(N−1,) bool: stage i (waypoint i → i+1) joins two points of one pass."""
@@ -180,6 +238,9 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
     (``RasterError``) for a pattern that does not fit the part."""
     surface = workpiece.surface
     step = pattern.step_over
+    spot = pattern.contact_spot_radius_m
+    margin = pattern.margin_m
+    edge_xy, hole_xy, gaps = region_edge(surface, pattern.gap_size, pattern.fill_gaps)
     x0, x1, y0, y1 = surface.bounds_m
     theta = pattern.direction_rad
     if theta is None:
@@ -195,70 +256,123 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
     def plan(uu: np.ndarray, cc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return uu * d[0] + cc * n[0], uu * d[1] + cc * n[1]
 
+    def held(uu: np.ndarray, cc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # the plan point held inside the footprint's bounding box: the line spacing is measured
+        # on the surface there and does not follow a spline's continuation far past its grid
+        # (a quadratic that an oblique direction's lines would otherwise reach)
+        x, y = plan(uu, cc)
+        return np.clip(x, x0, x1), np.clip(y, y0, y1)
+
+    def edge(uu: np.ndarray, cc: np.ndarray) -> np.ndarray:
+        return edge_xy(*plan(np.asarray(uu, dtype=float), np.asarray(cc, dtype=float)))
+
     U, C = np.meshgrid(u, c, indexing="ij")  # (nu, nc)
-    inside = surface.inside(*plan(U, C), pattern.margin_m)
+    inside = edge(U, C) >= margin
     if not inside.any():
         raise EmptyRegionError(
-            f"a margin of {pattern.margin_m * 1e3:.1f} mm leaves no region of {workpiece.name}")
+            f"a margin of {margin * 1e3:.1f} mm leaves no region of {workpiece.name}")
     # cumulative cross-section arc A(u, c) on the surface, from c_lo
-    h = surface.height(*plan(U, C))
+    h = surface.height(*held(U, C))
     seg = np.sqrt(np.diff(C, axis=1) ** 2 + np.diff(h, axis=1) ** 2)
     arc = np.concatenate([np.zeros((u.size, 1)), np.cumsum(seg, axis=1)], axis=1)
     rows = np.flatnonzero(inside.any(axis=1))
     mid = rows[np.argmin(np.abs(u[rows] - 0.5 * (u[rows[0]] + u[rows[-1]])))]
     cols = np.flatnonzero(inside[mid])
     width = arc[mid, cols[-1]] - arc[mid, cols[0]]
-    n_passes = int(math.floor(width / step + 1e-9)) + 1
-    start = arc[mid, cols[0]] + 0.5 * (width - (n_passes - 1) * step)
+    n_lines = int(math.floor(width / step + 1e-9)) + 1
+    start = arc[mid, cols[0]] + 0.5 * (width - (n_lines - 1) * step)
     # pass k at arc position start_k(u) = A(u, c_0(u)) + k s, c_0 the first pass's plan offset
     c_first = float(np.interp(start, arc[mid], c))
     a_first = np.array([np.interp(c_first, c, arc[i]) for i in range(u.size)])
 
-    passes = []
-    target, ck = a_first.copy(), np.full(u.size, np.nan)
-    for k in range(n_passes):
-        if k > 0:  # the step along u = const that is ``step`` perpendicular to pass k-1
-            target = target + step / _perpendicular_factor(surface, plan, d, n, u, ck)
-        ck = np.array([np.interp(target[i], arc[i], c, right=np.nan) for i in range(u.size)])
-        dist = surface.edge_distance_m(*plan(u, np.nan_to_num(ck, nan=c_hi))) - pattern.margin_m
-        dist = np.where(np.isfinite(ck), dist, -1.0)
-        good = np.flatnonzero(dist >= 0.0)
-        if good.size < 2:
-            continue
-        if good[-1] - good[0] + 1 != good.size:
-            raise RasterGeometryError(
-                f"pass {len(passes)} of the raster on {workpiece.name} crosses a gap of the "
-                f"region (holes or a non-convex footprint: split the region)")
-        i0, i1 = good[0], good[-1]
-        ua = u[i0] if i0 == 0 else _root(u[i0 - 1], u[i0], dist[i0 - 1], dist[i0])
-        ub = u[i1] if i1 == u.size - 1 else _root(u[i1], u[i1 + 1], dist[i1], dist[i1 + 1])
-        passes.append(_pass_points(workpiece, plan, u, ck, ua, ub, pattern.waypoint_spacing_m,
-                                   _turn_point_spacing(step, pattern)))
-    if not passes:
-        raise EmptyRegionError(f"no pass fits in the region of {workpiece.name} left by a margin "
-                               f"of {pattern.margin_m * 1e3:.1f} mm")
-    if pattern.reverse:
-        passes = passes[::-1]
+    def line_at(target: np.ndarray) -> np.ndarray:
+        return np.array([np.interp(target[i], arc[i], c, left=np.nan, right=np.nan)
+                         for i in range(u.size)])
 
-    pieces, on_pass, index = [], [], []
-    for k, (uu, cc) in enumerate(passes):
-        if k % 2 == 1:
-            uu, cc = uu[::-1], cc[::-1]
-        if k > 0:
-            tu, tc = _turn(pieces[-1][0], pieces[-1][1], uu[0], cc[0], pattern)
-            bad = ~surface.inside(*plan(tu, tc), 0.0)
-            if bad.any():
-                raise RasterGeometryError(
-                    f"the turn between passes {k - 1} and {k} leaves {workpiece.name} (margin "
-                    f"{pattern.margin_m * 1e3:.1f} mm is too narrow for it)")
-            pieces.append((tu, tc))
-            on_pass.append(np.zeros(tu.size, bool))
-            index.append(np.full(tu.size, -1))
-        pieces.append((uu, cc))
-        on_pass.append(np.ones(uu.size, bool))
-        index.append(np.full(uu.size, k))
-    uu = np.concatenate([p[0] for p in pieces])
-    cc = np.concatenate([p[1] for p in pieces])
+    def pieces_of(ck: np.ndarray) -> list[tuple[float, float]]:
+        dist = edge(u, np.nan_to_num(ck, nan=c_hi)) - margin
+        dist = np.where(np.isfinite(ck), dist, -1.0)
+        found = []
+        for i0, i1 in pass_pieces(u, dist, spot, margin):
+            ua = u[i0] if i0 == 0 else _root(u[i0 - 1], u[i0], dist[i0 - 1], dist[i0])
+            ub = u[i1] if i1 == u.size - 1 else _root(u[i1], u[i1 + 1], dist[i1], dist[i1 + 1])
+            found.append((ua, ub))
+        return found
+
+    # lines 0 .. n_lines − 1 across the region's middle cross-section
+    lines, pieces = [], []
+    target = a_first.copy()
+    for k in range(n_lines):
+        if k > 0:  # the step along u = const that is ``step`` perpendicular to line k − 1
+            target = target + step / _perpendicular_factor(surface, held, d, n, u, lines[-1])
+        ck = line_at(target)
+        lines.append(ck)
+        pieces.append(pieces_of(ck))
+    used = [k for k, line in enumerate(pieces) if line]
+    if not used:
+        raise EmptyRegionError(f"no pass fits in the region of {workpiece.name} left by a margin "
+                               f"of {margin * 1e3:.1f} mm")
+    lines, pieces = lines[used[0]:used[-1] + 1], pieces[used[0]:used[-1] + 1]
+    if pattern.reverse:
+        lines, pieces = lines[::-1], pieces[::-1]
+    line_c = [_line_function(u, ck) for ck in lines]
+
+    end_spacing = _turn_point_spacing(step, pattern)
+    hole_clearance = min(0.5 * margin, spot)
+
+    def turn_clear(pts: np.ndarray) -> bool:
+        # on the part, and min(margin/2, a) off its holes (the pad never touches down in one)
+        uu, cc = pts[:, 0], pts[:, 1]
+        if edge(uu, cc).min() < 0.0:
+            return False
+        return hole_xy is None or bool(hole_xy(*plan(uu, cc)).min() >= hole_clearance)
+
+    chains = _chains(cells(pieces), pieces, line_c, edge, pattern, step, spot, turn_clear)
+    program = _order_chains(chains, line_c)
+
+    bounds = (u_lo, u_hi, c_lo, c_hi)
+    join_clearances = sorted({margin, min(margin, spot), 0.0}, reverse=True)
+    uu_parts, cc_parts, kind, p_index, cell_index, trims = [], [], [], [], [], []
+    exit_point = None
+    for cell, chain in enumerate(program):
+        for j, (k, s0, e0, s_region, e_region) in enumerate(chain.passes):
+            if j == 0 and exit_point is not None:
+                entry = np.array([s0, line_c[k](s0)])
+                poly = join_path(edge, exit_point, entry, bounds, join_clearances)
+                if poly is None:
+                    raise RasterGeometryError(
+                        f"the region of {workpiece.name} left by a margin of "
+                        f"{margin * 1e3:.1f} mm is in pieces the pad cannot move between on "
+                        f"the part")
+                ju, jc = _join_points(workpiece, plan, poly, pattern.waypoint_spacing_m,
+                                      end_spacing)
+                uu_parts.append(ju)
+                cc_parts.append(jc)
+                kind.append(np.full(ju.size, _JOIN))
+                p_index.append(np.full(ju.size, -1))
+                cell_index.append(np.full(ju.size, -1))
+            if j > 0:
+                tu, tc = chain.turns[j - 1]
+                uu_parts.append(tu)
+                cc_parts.append(tc)
+                kind.append(np.full(tu.size, _TURN))
+                p_index.append(np.full(tu.size, -1))
+                cell_index.append(np.full(tu.size, cell))
+            lo, hi = min(s0, e0), max(s0, e0)
+            pu, pc = _pass_points(workpiece, plan, u, lines[k], lo, hi,
+                                  pattern.waypoint_spacing_m, end_spacing)
+            if s0 > e0:
+                pu, pc = pu[::-1], pc[::-1]
+            uu_parts.append(pu)
+            cc_parts.append(pc)
+            kind.append(np.full(pu.size, _PASS))
+            p_index.append(np.full(pu.size, len(trims)))
+            cell_index.append(np.full(pu.size, cell))
+            trims.append((abs(s0 - s_region), abs(e0 - e_region)))
+            exit_point = np.array([pu[-1], pc[-1]])
+    uu = np.concatenate(uu_parts)
+    cc = np.concatenate(cc_parts)
+    kind_all = np.concatenate(kind)
     x, y = plan(uu, cc)
     points, normals = workpiece.surface_point(x, y)
     d_world = workpiece.R_world_workpiece @ np.array([d[0], d[1], 0.0])
@@ -267,8 +381,10 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
     else:
         travel = np.gradient(points, axis=0)
     local = np.stack([x, y, surface.height(x, y)], axis=1)
-    return RasterPath(FinishingPath.along(points, normals, travel), np.concatenate(on_pass),
-                      np.concatenate(index), local, step, d, pattern)
+    return RasterPath(FinishingPath.along(points, normals, travel), kind_all == _PASS,
+                      np.concatenate(p_index), local, step, d, pattern,
+                      cell_index=np.concatenate(cell_index), in_join=kind_all == _JOIN,
+                      end_trims_m=np.asarray(trims, dtype=float).reshape(-1, 2), gaps=gaps)
 
 
 def raster_waypoints(robot: RobotModel, workpiece: Workpiece,
@@ -349,28 +465,35 @@ def _where_index(raster: RasterPath, i: int) -> str:
     if k >= 0:
         return f"pass {k} of {raster.n_passes}"
     later = raster.pass_index[i:]
-    return f"the turn before pass {int(later[later >= 0][0])}"
+    what = "join" if raster.in_join is not None and raster.in_join[i] else "turn"
+    return f"the {what} before pass {int(later[later >= 0][0])}"
 
 
-def _perpendicular_factor(surface, plan, d: np.ndarray, n: np.ndarray, u: np.ndarray,
+def _perpendicular_factor(surface, held, d: np.ndarray, n: np.ndarray, u: np.ndarray,
                           ck: np.ndarray) -> np.ndarray:
     """sin of the angle between a pass's surface tangent t and the cross-section tangent b at
     each u: a step of arc δ along u = const is δ·sin(t, b) perpendicular to the pass (first
-    order). In (u, c, z): t = (1, c', h_u + c' h_c), b = (0, 1, h_c). 1 where c is undefined."""
+    order). In (u, c, z): t = (1, c', h_u + c' h_c), b = (0, 1, h_c). 1 where c is undefined.
+    ``held``: plan → surface frame (x, y), held inside the footprint's bounding box."""
     finite = np.isfinite(ck)
     out = np.ones(u.size)
     if finite.sum() < 3:
         return out
     uu, cc = u[finite], ck[finite]
-    _, h_x, h_y = surface.derivatives(*plan(uu, cc))[:3]
+    _, h_x, h_y = surface.derivatives(*held(uu, cc))[:3]
     h_u = h_x * d[0] + h_y * d[1]
     h_c = h_x * n[0] + h_y * n[1]
-    slope = np.gradient(cc, uu)
+    # the line's slope over a few millimetres, and a factor of at least 1/2: row-to-row
+    # noise of a line (a kink off the part) must not grow from one line to the next
+    width = max(1, int(round(_SLOPE_WINDOW_M / _DENSE_STEP_M)))
+    kernel = np.ones(2 * width + 1) / (2 * width + 1)
+    smooth = np.convolve(np.pad(cc, width, mode="edge"), kernel, mode="valid")
+    slope = np.gradient(smooth, uu)
     t = np.stack([np.ones_like(uu), slope, h_u + slope * h_c], axis=1)
     b = np.stack([np.zeros_like(uu), np.ones_like(uu), h_c], axis=1)
     sin = np.linalg.norm(np.cross(t, b), axis=1) / (np.linalg.norm(t, axis=1)
                                                       * np.linalg.norm(b, axis=1))
-    out[finite] = sin
+    out[finite] = np.maximum(sin, 0.5)
     return out
 
 
@@ -409,38 +532,209 @@ def _turn_point_spacing(step_m: float, pattern: RasterPattern) -> float:
     return total / (pattern.turn_waypoints + 1)
 
 
-def _turn(u_end: np.ndarray, c_end: np.ndarray, u_next: float, c_next: float,
-          pattern: RasterPattern) -> tuple[np.ndarray, np.ndarray]:
-    """Interior plan points of the turn from the last point of (u_end, c_end) to
-    (u_next, c_next), beyond the pass end (in the direction of the finished pass's travel)."""
-    a = np.array([u_end[-1], c_end[-1]])
-    b = np.array([u_next, c_next])
-    travel = a - np.array([u_end[-2], c_end[-2]])
+def _line_function(u: np.ndarray, ck: np.ndarray):
+    """c(u) of a pass line, held constant past its defined stretch."""
+    finite = np.isfinite(ck)
+    uf, cf = u[finite], ck[finite]
+    return lambda uu: np.interp(uu, uf, cf)
+
+
+@dataclass
+class _Chain:
+    """Passes joined by turns, in travel order: passes [line, start u, end u, the region's
+    start u, the region's end u], turns (interior (u, c) points) between them."""
+
+    passes: list[list]
+    turns: list[tuple[np.ndarray, np.ndarray]]
+
+    def reversed(self) -> _Chain:
+        return _Chain([[k, e, s, er, sr] for k, s, e, sr, er in self.passes[::-1]],
+                      [(tu[::-1], tc[::-1]) for tu, tc in self.turns[::-1]])
+
+
+def _chains(cell_list, pieces, line_c, edge, pattern: RasterPattern, step: float, spot: float,
+            clear) -> list[_Chain]:
+    """Each cell as one or more snakes: pass j of a snake runs along +d for even j; a cell
+    is split where no turn (``_fit_turn``) fits between two of its passes."""
+    out = []
+    for cell in cell_list:
+        chain = None
+        for k, i in cell:
+            ua, ub = pieces[k][i]
+            if chain is None:
+                chain = _Chain([[k, ua, ub, ua, ub]], [])
+                continue
+            forward = len(chain.passes) % 2 == 0
+            s, e = (ua, ub) if forward else (ub, ua)
+            new = [k, s, e, s, e]
+            fitted = _fit_turn(chain.passes[-1], new, line_c, edge, pattern, step, spot,
+                               clear)
+            if fitted is None:
+                out.append(chain)
+                chain = _Chain([[k, ua, ub, ua, ub]], [])
+                continue
+            (end_prev, start_new), turn = fitted
+            chain.passes[-1][2] = end_prev
+            new[1] = start_new
+            chain.passes.append(new)
+            chain.turns.append(turn)
+        out.append(chain)
+    return out
+
+
+def _order_chains(chains: list[_Chain], line_c) -> list[_Chain]:
+    """The snakes in program order: the first line's first, then each time the nearest
+    snake's nearer end (greedy), the snake run backwards where that is its end."""
+    def point(k: int, uu: float) -> np.ndarray:
+        return np.array([uu, float(line_c[k](uu))])
+
+    order = [chains[0]]
+    left = list(chains[1:])
+    while left:
+        last = order[-1].passes[-1]
+        here = point(last[0], last[2])
+        best = None
+        for i, chain in enumerate(left):
+            for backwards in (False, True):
+                first = chain.passes[-1] if backwards else chain.passes[0]
+                there = point(first[0], first[2] if backwards else first[1])
+                gap = float(np.linalg.norm(there - here))
+                if best is None or gap < best[0]:
+                    best = (gap, i, backwards)
+        _, i, backwards = best
+        chain = left.pop(i)
+        order.append(chain.reversed() if backwards else chain)
+    return order
+
+
+def _fit_turn(prev: list, new: list, line_c, edge, pattern: RasterPattern, step: float,
+              spot: float, clear):
+    """The turn from the end of pass ``prev`` to the start of pass ``new`` that ``clear``
+    ((M, 2) plan points → bool) accepts: ((prev's end u, new's start u), interior
+    points), None if none does. Tried in turn: the pattern's turn on the chord between the
+    two ends (where they lie within a step-over of each other along the passes, or the turn
+    stays in the margin band, less than half a step-over into the region); the turn
+    at the farther end, the nearer pass continued along its line to it; the turn at the
+    nearer end, the farther pass ended there; then both ends moved inward by half a
+    step-over, a step-over, two, ... while both passes stay a spot radius long."""
+    k0, s0, e0 = prev[0], prev[1], prev[2]
+    k1, s1, e1 = new[0], new[1], new[2]
+    sigma = 1.0 if e0 >= s0 else -1.0
+    c0, c1 = line_c[k0], line_c[k1]
+    a = np.array([e0, float(c0(e0))])
+    b = np.array([s1, float(c1(s1))])
+    h = 1e-4
+    travel = np.array([sigma, sigma * (float(c0(e0)) - float(c0(e0 - sigma * h))) / h])
+    m = pattern.turn_waypoints
+
+    chord = _chord_turn(a, b, travel, pattern, _CHECK_POINTS)
+    if clear(chord):
+        # the chord about across the passes, or a turn that stays in the margin band
+        inside = edge(chord[:, 0], chord[:, 1]).max() - pattern.margin_m
+        if abs(e0 - s1) <= step or inside <= 0.5 * step:
+            pts = _chord_turn(a, b, travel, pattern, m)
+            return (e0, s1), (pts[:, 0], pts[:, 1])
+    far = sigma * max(sigma * e0, sigma * s1)
+    near = sigma * min(sigma * e0, sigma * s1)
+    candidates = [far, near]
+    shift = 0.5 * step
+    while True:
+        um = near - sigma * shift
+        if sigma * (um - s0) < spot or sigma * (um - e1) < spot:
+            break
+        candidates.append(um)
+        shift *= 2.0
+    spacing = _turn_point_spacing(step, pattern)
+    for um in candidates:
+        end0 = e0 if sigma * e0 <= sigma * um else um
+        start1 = s1 if sigma * s1 <= sigma * um else um
+        dense = _aligned_turn(end0, start1, um, c0, c1, sigma, pattern)
+        if clear(dense):
+            return (end0, start1), _resample(dense, m, spacing)
+    return None
+
+
+def _aligned_turn(end0: float, start1: float, um: float, c0, c1, sigma: float,
+                  pattern: RasterPattern) -> np.ndarray:
+    """Dense plan points (u, c) from (end0, c0(end0)) to (start1, c1(start1)), ends
+    included: along line 0 to u = um, the pattern's turn across to line 1 there, back along
+    line 1."""
+    def leg(ua: float, ub: float, line) -> np.ndarray:
+        count = max(2, int(math.ceil(abs(ub - ua) / _DENSE_STEP_M)) + 1)
+        uu = np.linspace(ua, ub, count)
+        return np.column_stack([uu, line(uu)])
+
+    a = np.array([um, float(c0(um))])
+    b = np.array([um, float(c1(um))])
+    cap = _chord_turn(a, b, np.array([sigma, 0.0]), pattern, _CHECK_POINTS)
+    return np.vstack([leg(end0, um, c0), cap, leg(um, start1, c1)])
+
+
+def _resample(dense: np.ndarray, m: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Interior points of the dense turn at equal arc length: at least ``m``, at most
+    ``spacing`` [m] apart."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+    count = max(m, int(math.ceil(s[-1] / spacing - 1e-9)) - 1)
+    t = s[-1] * np.arange(1, count + 1) / (count + 1)
+    return np.interp(t, s, dense[:, 0]), np.interp(t, s, dense[:, 1])
+
+
+def _join_points(workpiece: Workpiece, plan, poly: np.ndarray, spacing_m: float,
+                 end_spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Interior plan points (u, c) of a join along the polyline ``poly`` (M, 2): its corners,
+    points at most ``spacing_m`` apart on the surface, graded toward both ends from
+    ``end_spacing_m`` as on a pass."""
+    dense = [poly[0][None]]
+    for p, q in zip(poly[:-1], poly[1:], strict=True):
+        count = max(2, int(math.ceil(np.linalg.norm(q - p) / _DENSE_STEP_M)) + 1)
+        t = np.linspace(0.0, 1.0, count)[1:, None]
+        dense.append(p[None] + t * (q - p)[None])
+    dense = np.vstack(dense)
+    pts, _ = workpiece.surface_point(*plan(dense[:, 0], dense[:, 1]))
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    if s[-1] <= 0.0:
+        return np.empty(0), np.empty(0)
+    count = max(2, int(math.ceil(s[-1] / spacing_m - 1e-9)) + 1)
+    arc = np.linspace(0.0, s[-1], count)
+    ends = end_spacing_m * _GRADING ** np.arange(0, 32)
+    ends = ends[ends < 0.5 * s[-1] / (count - 1)]
+    plan_len = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+    dense_len = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0),
+                                                                axis=1))])
+    corners = np.interp(plan_len[1:-1], dense_len, s)
+    arc = np.unique(np.concatenate([arc, ends, s[-1] - ends, corners]))
+    arc = arc[(arc > 1e-6) & (arc < s[-1] - 1e-6)]
+    return np.interp(arc, s, dense[:, 0]), np.interp(arc, s, dense[:, 1])
+
+
+def _chord_turn(a: np.ndarray, b: np.ndarray, travel: np.ndarray, pattern: RasterPattern,
+                m: int) -> np.ndarray:
+    """``m`` interior plan points (m, 2) of the pattern's turn from ``a`` to ``b`` on their
+    chord, beyond the pass end (on the side of ``travel``, the finished pass's direction)."""
     chord = b - a
     diameter = float(np.linalg.norm(chord))
     e_chord = chord / diameter
     out = np.array([-e_chord[1], e_chord[0]])
     if out @ travel < 0.0:
         out = -out
-    m = pattern.turn_waypoints
     if pattern.turn == "semicircle":
         phi = np.pi * np.arange(1, m + 1) / (m + 1)
         centre = 0.5 * (a + b)
-        pts = centre - 0.5 * diameter * np.cos(phi)[:, None] * e_chord \
+        return centre - 0.5 * diameter * np.cos(phi)[:, None] * e_chord \
             + 0.5 * diameter * np.sin(phi)[:, None] * out
-    else:  # "u": legs of half the chord along the travel, then the half circle
-        leg = 0.5 * diameter
-        # arc-length parameter over leg + half circle + leg, m interior points equally spaced
-        total = 2.0 * leg + 0.5 * np.pi * diameter
-        s = total * np.arange(1, m + 1) / (m + 1)
-        pts = np.empty((m, 2))
-        for i, si in enumerate(s):
-            if si <= leg:
-                pts[i] = a + si * out
-            elif si >= total - leg:
-                pts[i] = b + (total - si) * out
-            else:
-                phi = (si - leg) / (0.5 * diameter)
-                pts[i] = (0.5 * (a + b) + leg * out - 0.5 * diameter * np.cos(phi) * e_chord
-                          + 0.5 * diameter * np.sin(phi) * out)
-    return pts[:, 0], pts[:, 1]
+    # "u": legs of half the chord along the travel, then the half circle
+    leg = 0.5 * diameter
+    # arc-length parameter over leg + half circle + leg, m interior points equally spaced
+    total = 2.0 * leg + 0.5 * np.pi * diameter
+    s = total * np.arange(1, m + 1) / (m + 1)
+    pts = np.empty((m, 2))
+    for i, si in enumerate(s):
+        if si <= leg:
+            pts[i] = a + si * out
+        elif si >= total - leg:
+            pts[i] = b + (total - si) * out
+        else:
+            phi = (si - leg) / (0.5 * diameter)
+            pts[i] = (0.5 * (a + b) + leg * out - 0.5 * diameter * np.cos(phi) * e_chord
+                      + 0.5 * diameter * np.sin(phi) * out)
+    return pts

@@ -1,0 +1,278 @@
+"""The raster on the regions parts have: any margin and direction where a pass fits builds a
+program (turns shaped or pass ends moved inward instead of failing), a scan's small gaps are
+finished over and its larger ones are holes, and a region with a hole is covered by cells of
+passes joined on the part, never touching down in the hole."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from parts_sources import grid_mesh, noisy_scan
+from scipy.spatial import cKDTree
+
+from planners.parts import SaddlePanel, default_workpiece, load_workpiece
+from planners.parts.footprint import GridFootprint
+from planners.programs import (
+    EmptyRegionError,
+    RasterError,
+    RasterPattern,
+    UnreachablePassError,
+    raster_path,
+    raster_waypoints,
+)
+from planners.robot import load_robot
+
+SPOT = 0.01  # the default contact spot radius a [m]
+HOLE = (0.01, -0.005, 0.03, 0.02)  # sheet cut-out: centre x, y, half sizes [m] (60 x 40 mm)
+
+
+@pytest.fixture(scope="module")
+def parts(tmp_path_factory):
+    """The built-in parts, a saddle panel as a closed STL solid and a noisy scan of a saddle
+    with a small occluded spot, each at its default UR10 placement."""
+    root = tmp_path_factory.mktemp("regions")
+    out = {name: default_workpiece("ur10", name) for name in ("blade", "saddle", "dome",
+                                                                "cylinder")}
+    panel = SaddlePanel(width_m=0.24, length_m=0.3)
+    grid_mesh(panel, (49, 61), solid=True, base_z_m=-0.02).export(root / "panel.stl")
+    out["panel.stl"] = load_workpiece(root / "panel.stl")
+    np.savetxt(root / "scan.xyz", _scan(0.011))
+    out["scan.xyz"] = load_workpiece(root / "scan.xyz")
+    return out
+
+
+def _scan(hole_radius_m: float) -> np.ndarray:
+    part = SaddlePanel(width_m=0.2, length_m=0.24)
+    return noisy_scan(part, np.random.default_rng(1), hole=(0.02, -0.01, hole_radius_m))
+
+
+def _sheet(path) -> None:
+    """A gently curved 0.3 x 0.24 m sheet as a height grid (2 mm cells) with the rectangular
+    cut-out ``HOLE`` as NaN (40 mm across: wider than the grid loader fills)."""
+    x, y = np.arange(-0.15, 0.1501, 0.002), np.arange(-0.12, 0.1201, 0.002)
+    X, Y = np.meshgrid(x, y)
+    z = 0.05 - (X**2 + Y**2) / 2.0
+    z[_in_hole(X, Y, 0.0)] = np.nan
+    np.savez(path, x=x, y=y, z=z)
+
+
+def _in_hole(x, y, grow_m: float) -> np.ndarray:
+    cx, cy, hx, hy = HOLE
+    return (np.abs(x - cx) <= hx + grow_m) & (np.abs(y - cy) <= hy + grow_m)
+
+
+def _hole_distance(x, y) -> np.ndarray:
+    """Plan distance [m] to the cut-out (0 inside it)."""
+    cx, cy, hx, hy = HOLE
+    return np.hypot(np.maximum(np.abs(x - cx) - hx, 0.0), np.maximum(np.abs(y - cy) - hy, 0.0))
+
+
+def _check_program(workpiece, raster, margin: float) -> None:
+    """Pass points in the region by the margin (a dip to half of it where the sampled edge is
+    ragged), turns and joins on the part, every stage off the passes flagged so."""
+    x, y = raster.points_part[:, 0], raster.points_part[:, 1]
+    edge = workpiece.surface.edge_distance_m(x, y)
+    on = raster.on_pass
+    assert edge[on].min() >= 0.5 * margin - 1e-6  # roots: linear in a bilinear field
+    assert edge.min() >= -1e-6
+    stages = raster.stage_on_pass()
+    assert not stages[raster.in_join[1:] | raster.in_join[:-1]].any()
+    assert raster.end_trims_m.shape == (raster.n_passes, 2)
+
+
+QUICK = [("blade", 0.0, 0.012, None), ("saddle", 0.005, 0.02, 0.25 * np.pi),
+         ("dome", 0.015, 0.006, 0.0), ("cylinder", 0.03, 0.012, 0.5 * np.pi),
+         ("panel.stl", 0.015, 0.006, None), ("panel.stl", 0.03, 0.006, 0.25 * np.pi),
+         ("scan.xyz", 0.02, 0.012, 0.25 * np.pi), ("scan.xyz", 0.0, 0.006, None)]
+
+
+@pytest.mark.parametrize(("part", "margin", "step", "direction"), QUICK)
+def test_a_valid_region_always_gets_a_raster(parts, part, margin, step, direction):
+    """A sample of the sweep (the slow test below runs all of it): margins down to 0 (every
+    turn must then move the pass ends inward), step-overs up to the contact diameter,
+    oblique directions, on closed forms, a meshed solid and a scan."""
+    workpiece = parts[part]
+    pattern = RasterPattern(margin_m=margin, step_over_m=step, direction_rad=direction)
+    raster = raster_path(workpiece, pattern)
+    _check_program(workpiece, raster, margin)
+    if margin == 0.0:  # a turn beyond the pass end would leave the part: the ends move in
+        assert raster.end_trims_m.max() >= 0.5 * step - 1e-9
+
+
+@pytest.mark.parametrize("part", ["saddle", "panel.stl", "scan.xyz"])
+def test_the_sampled_programs_are_reachable(parts, part):
+    pattern = RasterPattern(margin_m=0.015, step_over_m=0.02, direction_rad=0.25 * np.pi)
+    result = raster_waypoints(load_robot("ur10"), parts[part], pattern)
+    robot = load_robot("ur10")
+    for i in range(0, len(result.q), 23):
+        np.testing.assert_allclose(robot.tcp_pose(result.q[i]).translation,
+                                   result.raster.path.points_world[i], atol=1e-6)
+
+
+SWEEP_MARGINS = (0.0, 0.005, 0.015, 0.02, 0.03, 0.045, 0.06)
+SWEEP_STEPS = (0.006, 0.02)
+SWEEP_DIRECTIONS = (None, 0.0, 0.25 * np.pi, 0.5 * np.pi)
+
+
+@pytest.mark.slow
+def test_the_sweep_builds_every_program(parts):
+    """Seven margins 0-60 mm, step-overs 6 and 20 mm, four directions, each part, IK on every
+    program: no geometry error (``RasterGeometryError``) anywhere; an unreachable program
+    (``UnreachablePassError``) is counted apart. Prints programs built / tried per part
+    (docs/regions.md)."""
+    robot = load_robot("ur10")
+    for name, workpiece in parts.items():
+        built = unreachable = tried = 0
+        for margin in SWEEP_MARGINS:
+            for step in SWEEP_STEPS:
+                for direction in SWEEP_DIRECTIONS:
+                    tried += 1
+                    pattern = RasterPattern(margin_m=margin, step_over_m=step,
+                                            direction_rad=direction)
+                    try:
+                        result = raster_waypoints(robot, workpiece, pattern)
+                    except UnreachablePassError:
+                        unreachable += 1
+                        continue
+                    _check_program(workpiece, result.raster, margin)
+                    built += 1
+        print(f"{name}: {built} / {tried} programs built, {unreachable} unreachable")
+        assert built + unreachable == tried
+
+
+def test_an_empty_region_is_still_a_named_error(parts):
+    with pytest.raises(EmptyRegionError):
+        raster_path(parts["panel.stl"], RasterPattern(margin_m=0.2))
+
+
+# ------------------------------------------------------------------ scan gaps
+
+
+def _dense_passes(raster) -> tuple[np.ndarray, np.ndarray]:
+    """The passes' polylines in the surface frame's plan, 0.5 mm samples (M, 2), and the pass
+    of each sample."""
+    dense, index = [], []
+    for k in range(raster.n_passes):
+        line = raster.points_part[raster.pass_index == k, :2]
+        for p, q in zip(line[:-1], line[1:], strict=True):
+            count = max(2, int(np.ceil(np.linalg.norm(q - p) / 5e-4)) + 1)
+            t = np.linspace(0.0, 1.0, count)[:, None]
+            dense.append(p + t * (q - p))
+            index.append(np.full(count, k))
+    return np.vstack(dense), np.concatenate(index)
+
+
+def _crosses(raster, gap) -> bool:
+    """Whether a pass line runs through the middle of ``gap`` (within a third of its size)."""
+    dense, _ = _dense_passes(raster)
+    return bool((np.hypot(dense[:, 0] - gap.centre_m[0], dense[:, 1] - gap.centre_m[1])
+                 <= gap.diameter_m / 3.0).any())
+
+
+def _gap_points(raster, gap, grow_m: float) -> np.ndarray:
+    p = raster.points_part[:, :2]
+    return np.hypot(p[:, 0] - gap.centre_m[0], p[:, 1] - gap.centre_m[1]) \
+        <= 0.5 * gap.diameter_m + grow_m
+
+
+def test_a_gap_smaller_than_the_contact_spot_is_finished_over(parts):
+    workpiece = parts["scan.xyz"]
+    raster = raster_path(workpiece, RasterPattern())
+    (gap,) = raster.gaps
+    assert gap.finished_over and 0.0 < gap.diameter_m <= 2 * SPOT
+    assert raster.filled_gaps == (gap,) and raster.gap_holes == ()
+    assert _crosses(raster, gap)  # passes run across it
+
+
+def test_a_larger_gap_is_a_hole_unless_filled(tmp_path):
+    np.savetxt(tmp_path / "scan.xyz", _scan(0.014))
+    workpiece = load_workpiece(tmp_path / "scan.xyz")
+    margin = 0.02
+    raster = raster_path(workpiece, RasterPattern(margin_m=margin))
+    (gap,) = raster.gaps
+    assert not gap.finished_over and gap.diameter_m > 2 * SPOT
+    assert raster.gap_holes == (gap,) and raster.filled_gaps == ()
+    # no point of the program within the gap and its clearance (passes: the margin)
+    assert not _gap_points(raster, gap, min(0.5 * margin, SPOT) - 1e-3).any()
+    assert not _gap_points(raster, gap, margin - 1e-3)[raster.on_pass].any()
+    assert raster.n_cells > 1
+    # the user says it is part of the surface: the passes run over it
+    filled = raster_path(workpiece, RasterPattern(margin_m=margin, fill_gaps=True))
+    assert filled.filled_gaps[0].diameter_m == gap.diameter_m
+    assert not _crosses(raster, gap) and _crosses(filled, gap)
+    # or a gap size that takes it in
+    wider = raster_path(workpiece, RasterPattern(margin_m=margin, gap_size_m=0.03))
+    assert wider.filled_gaps and _crosses(wider, gap)
+
+
+def test_gap_size_is_checked():
+    with pytest.raises(ValueError, match="gap_size_m"):
+        RasterPattern(gap_size_m=-0.01)
+    assert RasterPattern(contact_spot_radius_m=0.012).gap_size == pytest.approx(0.024)
+
+
+# ------------------------------------------------------------------ a region with a hole
+
+
+@pytest.fixture(scope="module")
+def sheet(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sheet") / "sheet.npz"
+    _sheet(path)
+    return load_workpiece(path)
+
+
+def _coverage(workpiece, raster, margin: float, band_m: float | None = None) -> float:
+    """Share of the region (1 mm samples at least ``margin`` inside the footprint's edge,
+    the hole's included; with ``band_m``, only those within it of the hole's margin) within
+    the contact spot's radius of a pass line (the passes' polylines, 0.5 mm samples)."""
+    tree = cKDTree(_dense_passes(raster)[0])
+    x0, x1, y0, y1 = workpiece.surface.bounds_m
+    X, Y = np.meshgrid(np.arange(x0, x1, 1e-3), np.arange(y0, y1, 1e-3))
+    region = workpiece.surface.edge_distance_m(X, Y) >= margin
+    if band_m is not None:
+        region &= _in_hole(X, Y, margin + band_m)
+    distance, _ = tree.query(np.column_stack([X[region], Y[region]]))
+    return float(np.mean(distance <= SPOT))
+
+
+@pytest.mark.parametrize("direction", [None, 0.5 * np.pi, 0.25 * np.pi])
+def test_a_sheet_with_a_cut_out_is_covered_around_it(sheet, direction):
+    margin = 0.02
+    raster = raster_path(sheet, RasterPattern(margin_m=margin, direction_rad=direction))
+    x, y = raster.points_part[:, 0], raster.points_part[:, 1]
+    assert not _in_hole(x, y, SPOT).any()  # the pad never touches down in the cut-out
+    assert raster.n_cells > 1 and raster.in_join.any()  # passes split at the hole, joined
+    assert _coverage(sheet, raster, margin) >= 0.95
+    assert _coverage(sheet, raster, margin, band_m=0.03) >= 0.95
+    _check_program(sheet, raster, margin)
+    # the joins are the program's, off the passes: the planner takes them at its own speed
+    stages = raster.stage_on_pass()
+    join_stages = raster.in_join[1:] | raster.in_join[:-1]
+    assert join_stages.any() and not stages[join_stages].any()
+    # no pass line runs across the hole: all keep the margin from it
+    dense, _ = _dense_passes(raster)
+    assert _hole_distance(dense[:, 0], dense[:, 1]).min() >= margin - 1e-3
+
+
+def test_the_sheet_program_is_reachable(sheet):
+    robot = load_robot("ur10")
+    result = raster_waypoints(robot, sheet, RasterPattern(margin_m=0.02))
+    assert result.raster.n_cells > 1
+    assert np.all(result.q >= robot.position_lower) and np.all(result.q <= robot.position_upper)
+    for i in np.flatnonzero(result.raster.in_join):
+        np.testing.assert_allclose(robot.tcp_pose(result.q[i]).translation,
+                                   result.raster.path.points_world[i], atol=1e-6)
+
+
+def test_a_hole_in_the_footprint_is_a_region_edge(sheet):
+    """The cut-out is a hole of the loaded footprint (no fill: wider than the loader's
+    limit), so the margin holds around it as around the outline."""
+    surface = sheet.surface
+    cx, cy = HOLE[:2]
+    assert surface.edge_distance_m(np.array([cx]), np.array([cy]))[0] < 0.0
+    footprint = GridFootprint(surface.x_m, surface.y_m, surface.footprint)
+    assert footprint.edge_distance_m(np.array([cx]), np.array([cy]))[0] < 0.0
+
+
+def test_raster_errors_stay_named():
+    assert issubclass(EmptyRegionError, RasterError)
