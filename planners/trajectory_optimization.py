@@ -429,7 +429,7 @@ def plan_time_optimal(
             solver_options.update(_WARM_START)  # and its multipliers
             start = {"x0": built.x0 if warm[0] is None else warm[0], "lam_x0": warm[2],
                      "lam_g0": _multipliers_by_group(nlp, warm[1])}
-        reporter = None if progress is None else _ProgressCallback(
+        reporter = None if progress is None else IpoptProgressCallback(
             layout.n_variables, int(nlp.lbg.size), solves + 1, t_start, progress)
         if reporter is not None:
             solver_options["iteration_callback"] = reporter
@@ -490,7 +490,7 @@ PROGRESS_INTERVAL_S = 1.0
 """Least time between two of ``plan_time_optimal``'s progress lines [s]."""
 
 
-class _ProgressCallback(ca.Callback):
+class IpoptProgressCallback(ca.Callback):
     """IPOPT's per-iteration callback (CasADi ``iteration_callback``): a progress line with
     the objective T_f [s] at the first iteration and then every ``PROGRESS_INTERVAL_S``."""
 

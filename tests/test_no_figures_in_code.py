@@ -24,10 +24,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("planners", "surface_finish_env", "baselines")
-# Known exceptions, scanned again once they are finished:
-KNOWN_EXCEPTIONS = (
-    "planners/path_parameter/",  # being written (another change); its figures move when it lands
-)
+# Known exceptions (files being written elsewhere), scanned again once they are finished:
+KNOWN_EXCEPTIONS: tuple[str, ...] = ()
 
 _NUM = r"[-−+~≈]?\d+(?:[.,]\d+)?(?:\s*[-–]\s*\d+(?:\.\d+)?)?"
 _TIME = r"(?:s|ms|min|µs|us|h)\b"

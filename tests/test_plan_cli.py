@@ -172,3 +172,22 @@ def test_plan_prints_its_size_first_and_stops_cleanly_on_ctrl_c(waypoints_file, 
     assert main(["plan", "--robot", "ur5", "--waypoints", str(waypoints_file),
                  "--out", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err and not out.exists()
+
+
+def test_plan_with_the_path_parameter_method_writes_the_same_files(tmp_path):
+    """``--method path-parameter``: the same output keys as collocation, its method in the
+    summary, and the plan exportable (eq. 12's midpoints in the file); its figures against
+    collocation are tests/test_path_parameter.py's."""
+    from planners.parts import default_workpiece
+    from planners.programs import weave_waypoints
+
+    wp = tmp_path / "wp.npy"
+    np.save(wp, weave_waypoints(load_robot("ur5"), 7, default_workpiece("ur5")).q)
+    out, summary = tmp_path / "pp.npz", tmp_path / "pp.json"
+    assert main(["plan", "--robot", "ur5", "--waypoints", str(wp), "--method", "path-parameter",
+                 "--out", str(out), "--json", str(summary)]) == 0
+    data = json.loads(summary.read_text())
+    assert data["method"] == "path-parameter" and data["success"]
+    with np.load(out) as f:
+        assert NPZ_KEYS <= set(f.files) and {"qd_mid", "qdd_mid"} <= set(f.files)
+    assert main(["export", str(out), "--out", str(tmp_path / "t.csv")]) == 0

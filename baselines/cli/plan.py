@@ -16,12 +16,21 @@ from pathlib import Path
 
 from baselines.cli.common import fail, positive_int, unit_fraction
 
+METHODS = ("collocation", "path-parameter")
+"""``--method``: the planners of the same problem."""
+
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "plan", help="time-optimal constant-speed trajectory through joint waypoints",
         description=__doc__)
     parser.add_argument("--robot", choices=("ur10", "ur5"), default="ur10")
+    parser.add_argument("--method", choices=METHODS, default=METHODS[0],
+                        help="collocation (default): the paper's multi-stage Hermite-Simpson "
+                             "problem (plan_time_optimal); path-parameter: the same problem "
+                             "with the constant-speed stages in the tool's arc length and the "
+                             "path curvature bounded (plan_path_parameter, docs/"
+                             "path_parameter.md; converges on tens of waypoints, not hundreds)")
     parser.add_argument("--waypoints", type=Path, required=True,
                         help="joint waypoints, .npy of shape (N+1, 6) [rad]")
     parser.add_argument("--torque-fraction", type=unit_fraction, default=0.7,
@@ -47,6 +56,21 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--json", type=Path, default=None, help="summary JSON")
     parser.add_argument("--verbose", action="store_true", help="print IPOPT's log")
     parser.set_defaults(func=run)
+
+
+def _plan_path_parameter(args: argparse.Namespace, robot, waypoints, progress):
+    """``plan_path_parameter`` with the options the command line sets (the rest its
+    defaults: its own intervals per stage, the curvature bound on)."""
+    from planners.errors import PlanningError
+    from planners.path_parameter import PathParameterOptions, plan_path_parameter
+
+    if args.path_tolerance is None or args.end_stages != "ramp":
+        raise PlanningError("--method path-parameter needs a --path-tolerance and the ramp end "
+                            "stages")
+    options = PathParameterOptions(torque_fraction=args.torque_fraction,
+                                   path_tolerance_m=args.path_tolerance,
+                                   jit_cache=not args.no_jit_cache, verbose=args.verbose)
+    return plan_path_parameter(robot, waypoints, options=options, progress=progress)
 
 
 def _print_progress(line: str) -> None:
@@ -80,16 +104,24 @@ def run(args: argparse.Namespace) -> int:
         if waypoints.ndim != 2 or waypoints.shape[0] < 2:
             raise PlanningError(f"waypoints {args.waypoints}: expected (N+1, {robot.nq}) with "
                                 f"N >= 1, got shape {waypoints.shape}")
-        n_variables = nlp_variable_count(robot.nq, waypoints.shape[0] - 1,
-                                         args.intervals_per_stage)
-        print(f"planning {waypoints.shape[0]} waypoints, {waypoints.shape[0] - 1} stages x "
-              f"{args.intervals_per_stage} intervals: {n_variables} variables", file=sys.stderr)
-        traj = plan_time_optimal(
-            robot, waypoints, intervals_per_stage=args.intervals_per_stage,
-            torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
-            ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
-            jit_cache=not args.no_jit_cache, verbose=args.verbose,
-            progress=None if args.verbose else _print_progress)
+        if args.method == "collocation":
+            n_variables = nlp_variable_count(robot.nq, waypoints.shape[0] - 1,
+                                             args.intervals_per_stage)
+            print(f"planning {waypoints.shape[0]} waypoints, {waypoints.shape[0] - 1} stages x "
+                  f"{args.intervals_per_stage} intervals: {n_variables} variables",
+                  file=sys.stderr)
+        else:
+            print(f"planning {waypoints.shape[0]} waypoints, {waypoints.shape[0] - 1} stages, "
+                  "in the path parameter", file=sys.stderr)
+        progress = None if args.verbose else _print_progress
+        if args.method == "path-parameter":
+            traj = _plan_path_parameter(args, robot, waypoints, progress)
+        else:
+            traj = plan_time_optimal(
+                robot, waypoints, intervals_per_stage=args.intervals_per_stage,
+                torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
+                ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
+                jit_cache=not args.no_jit_cache, verbose=args.verbose, progress=progress)
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
         return fail("plan", exc)
@@ -116,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
         "max_path_deviation_m": traj.max_path_deviation_m,
         "path_tolerance_m": args.path_tolerance,
         "end_stages": args.end_stages,
+        "method": args.method,
         "robot": args.robot,
         "n_waypoints": int(traj.waypoint_index.size),
         "path_length_m": path.length_m,

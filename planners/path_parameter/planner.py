@@ -1,0 +1,376 @@
+"""Time-optimal constant-speed trajectory through joint waypoints, the interior in the path
+parameter (docs/path_parameter.md).
+
+The problem is ``plan_time_optimal``'s (rest at both ends, ramp first and last stage with
+speed ≤ v_d, constant tool speed v_d on the interior stages, eq. 7 stage lengths, 1 mm tube,
+joint limits, torque ≤ ``torque_fraction`` effort, optional curvature bound, min T_f), in
+another formulation. With eq. 7 each interior stage has the known length l_p of the waypoint
+curve, and with the tool at v_d the time is t = s / v_d on the interior (s the tool's arc
+length [m]): the interior joint path is q(s), a C² cubic spline with knots in s, and
+q̇ = q' v_d, q̈ = q'' v_d². Constant speed is ‖J_v q'‖ = 1, the acceleration limits read
+|q''_j| v_d² ≤ q̈_max,j, and time leaves the interior: its only time variable is v_d. The
+variables are scaled to τ = s / v_ref (v_ref the initial guess's speed): q_τ = q' v_ref,
+q_ττ = q'' v_ref², u = v_ref / v_d, so q̇ = q_τ / u, q̈ = q_ττ / u². The ramps (rest ↔ v_d)
+keep the time-domain Hermite–Simpson stages of ``plan_time_optimal`` (with a monotone tool
+speed), joined to the interior at waypoints 1 and N−1 by q̇ u = q_τ, q̈ u² = q_ττ.
+Objective (eq. 11): T_f = (L_interior / v_ref) u + Σ_ramps n_r Δt_r, plus a small convex
+tie-breaker (``PathParameterOptions.smoothing``). One IPOPT solve (MUMPS) with the exact
+derivatives of ``planners.nlp_blocks``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+from scipy import sparse
+from scipy.interpolate import CubicSpline
+
+from planners.cartesian_path import piece_arc_lengths
+from planners.casadi_dynamics import CasadiDynamics, build_dynamics
+from planners.errors import PlanningError
+from planners.nlp_blocks import assemble_nlp, compiler_available, default_cache_dir
+from planners.path_parameter.blocks import (
+    interior_blocks,
+    junction_blocks,
+    ramp_between_q,
+    ramp_blocks,
+    ramp_intervals,
+    ramp_tube_points,
+    ramp_tube_stage,
+)
+from planners.path_parameter.guess import ArcLengthGuess, arc_length_guess, ramp_law
+from planners.path_parameter.layout import DT_REF_S, Layout, make_layout
+from planners.path_parameter.options import PathParameterOptions
+from planners.path_parameter.unpack import unpack_trajectory
+from planners.robot import ARM_JOINT_NAMES, RobotModel
+from planners.trajectory import OptimalTrajectory, waypoint_curve
+from planners.trajectory_optimization import IpoptProgressCallback, validate_waypoints
+from planners.worker_pool import interruptible
+
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on a stage's curve piece (extrapolated)
+_GUESS_MARGIN = 0.9  # the guess's v_d: this share of the largest its fixed path allows
+_U_BOUNDS = (1e-3, 1e3)  # bounds on u = v_ref / v_d
+_CURVATURE_SCALE = 1.0  # ramp curvature rows scaled by max(guess speed, this × v0)
+_TUBE_MARGIN = 0.995  # the tube rows hold this share of the tolerance (between them it bulges)
+_DYNAMICS: dict[int, tuple[RobotModel, CasadiDynamics]] = {}
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """What the solve and the unpacking need."""
+
+    robot: RobotModel
+    dyn: CasadiDynamics
+    waypoints: np.ndarray
+    curve: CubicSpline
+    layout: Layout
+    stage_lengths_m: np.ndarray
+    tau_max: np.ndarray
+    options: PathParameterOptions
+
+
+def plan_path_parameter(robot: RobotModel, waypoints_q: np.ndarray, *,
+                        options: PathParameterOptions | None = None,
+                        progress: Callable[[str], None] | None = None) -> OptimalTrajectory:
+    """Minimum-time trajectory through ``waypoints_q`` (N+1, nq) [rad], N ≥ 3, at one constant
+    tool speed v_d on the interior stages (``plan_time_optimal``'s problem, module docstring).
+
+    Args:
+        robot: the arm and tool; joint limits and ``robot.acceleration_limits`` apply.
+        waypoints_q: joint waypoints q_d^0 … q_d^N inside the joint limits, passed exactly.
+        options: ``PathParameterOptions`` (``None``: the defaults, curvature bound on).
+        progress: receives a line (iteration, objective, elapsed) at IPOPT's first iteration
+            and then about every second, as ``plan_time_optimal``'s; ``None``: silent.
+
+    Returns:
+        An ``OptimalTrajectory`` (world frame, SI units) whose grid is the ramps' time grids
+        and the interior knots mapped to t = t_1 + (s − s_1) / v_d; its eq. 12 interpolant
+        reproduces the interior spline exactly.
+
+    Raises:
+        PlanningError: bad input (before any solve), or IPOPT's failure (with its status).
+    """
+    t_start = time.perf_counter()
+    options = PathParameterOptions() if options is None else options
+    if not isinstance(options, PathParameterOptions):
+        raise PlanningError(f"options must be a PathParameterOptions, got {options!r}")
+    problem = _make_problem(robot, waypoints_q, options)
+    x0, v0 = _initial_point(problem)
+    blocks = _blocks(problem, x0, v0)
+    cache = options.jit_cache
+    cache_dir = default_cache_dir() if cache is True else None if cache is False else cache
+    jit = compiler_available() if options.jit is None else options.jit
+    layout = problem.layout
+    weights = np.zeros(layout.n_variables)
+    weights[layout.u] = problem.stage_lengths_m[1:-1].sum() / v0  # eq. 11: L_int / v_d …
+    weights[layout.ramp_dt] = DT_REF_S * options.ramp_intervals  # … + the ramps' n_r Δt_r
+    nlp = assemble_nlp(layout.n_variables, weights, blocks, jit, cache_dir)
+    nlp_problem, nlp_options = _with_smoothing(nlp, _smoothing_matrix(problem, x0, v0))
+    lbx, ubx = _bounds(problem)
+    solver_options = {**_ipopt_options(options), **nlp_options}
+    reporter = None if progress is None else IpoptProgressCallback(
+        layout.n_variables, int(nlp.lbg.size), 1, t_start, progress)
+    if reporter is not None:
+        solver_options["iteration_callback"] = reporter
+    solver = ca.nlpsol("path_parameter", "ipopt", nlp_problem, solver_options)
+    build_s = time.perf_counter() - t_start
+    t_solve = time.perf_counter()
+    with interruptible() as interrupt:
+        sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_s = time.perf_counter() - t_solve
+    stats = solver.stats()
+    status = str(stats["return_status"])
+    if interrupt.interrupted:  # CasADi turned Ctrl-C into NonIpopt_Exception_Thrown
+        raise KeyboardInterrupt
+    if status not in _SUCCESS:
+        raise PlanningError(f"IPOPT failed with status {status} after "
+                            f"{int(stats['iter_count'])} iterations")
+    return unpack_trajectory(problem, np.asarray(sol["x"]).ravel(), v0, status,
+                             int(stats["iter_count"]), solve_s, build_s, int(nlp.lbg.size))
+
+
+def _smoothing_matrix(problem: _Problem, x0: np.ndarray, v0: float) -> sparse.csr_matrix:
+    """A with ‖A x‖² = ε T_0 (R_interior + R_ramps): R_interior = Σ_k (h_k / L) Σ_j
+    (q_ττ,kj / q̈_max,j)² (q_ττ: q̈ at v_ref, h_k the knot's share of the interior length L),
+    R_ramps the mean over ramp grid points of Σ_j (q̈_j / q̈_max,j)²
+    (ε = ``options.smoothing``, T_0 the guess's T_f). A strictly convex tie-breaker: minimum
+    time alone leaves the joint path free wherever no limit binds."""
+    layout, opts = problem.layout, problem.options
+    acc = problem.robot.acceleration_limits
+    n, k = problem.robot.nq, layout.n_knots
+    weights = layout.knot_h
+    t0 = problem.stage_lengths_m[1:-1].sum() / v0 + float(
+        DT_REF_S * opts.ramp_intervals * x0[layout.ramp_dt].sum())
+    scale = opts.smoothing * t0
+    rows, cols, vals = [], [], []
+    knot_weight = np.concatenate([weights[:1], weights[:-1] + weights[1:], weights[-1:]]) / 2.0
+    for j in range(n):  # Σ_k (h-weighted) (q_ττ,kj / q̈_max,j)²
+        rows.append(j * k + np.arange(k))
+        cols.append(layout.knot_qss[j])
+        vals.append(np.sqrt(scale * knot_weight / weights.sum()) / acc[j])
+    base = n * k
+    ramp_qdd = np.hstack([layout.ramp_grid[r][2 * n:] for r in range(2)])  # (n, P)
+    c = np.sqrt(scale / ramp_qdd.shape[1]) / acc
+    rows.append(base + np.arange(ramp_qdd.size))
+    cols.append(ramp_qdd.ravel())
+    vals.append(np.repeat(c, ramp_qdd.shape[1]))
+    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(base + ramp_qdd.size, layout.n_variables))
+
+
+def _with_smoothing(nlp, a: sparse.csr_matrix) -> tuple[dict, dict]:
+    """``nlp``'s problem with ‖A x‖² added to the objective, and its Hessian function with
+    λ_f 2 AᵀA added (upper triangle, as ``assemble_nlp``'s)."""
+    a_dm = _to_dm(a)
+    hess_q = _to_dm(sparse.triu(2.0 * (a.T @ a)).tocsc())
+    x = nlp.problem["x"]
+    problem = {**nlp.problem, "f": nlp.problem["f"] + ca.sumsqr(ca.mtimes(a_dm, x))}
+    old = nlp.options["hess_lag"]
+    p, lam_f = ca.MX.sym("p", 0), ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", old.size1_in(3))
+    hess = old(x, p, lam_f, lam_g) + lam_f * hess_q
+    options = {**nlp.options, "hess_lag": ca.Function(
+        "nlp_hess_l", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"])}
+    return problem, options
+
+
+def _to_dm(m: sparse.spmatrix) -> ca.DM:
+    """A SciPy sparse matrix as a CasADi DM of the same sparsity."""
+    csc = sparse.csc_matrix(m)
+    csc.sort_indices()
+    sp = ca.Sparsity(csc.shape[0], csc.shape[1], csc.indptr.tolist(), csc.indices.tolist())
+    return ca.DM(sp, csc.data)
+
+
+def _dynamics(robot: RobotModel) -> CasadiDynamics:
+    """``build_dynamics`` of ``robot``, built once per robot object."""
+    entry = _DYNAMICS.get(id(robot))
+    if entry is None or entry[0] is not robot:
+        entry = (robot, build_dynamics(robot.model, robot.tcp_frame_id))
+        _DYNAMICS[id(robot)] = entry
+    return entry[1]
+
+
+def _make_problem(robot: RobotModel, waypoints_q: np.ndarray,
+                  options: PathParameterOptions) -> _Problem:
+    """Checked input, the waypoint curve, its stage lengths l_p and the variable layout."""
+    if not isinstance(robot, RobotModel):
+        raise PlanningError(f"robot must be a RobotModel, got {type(robot).__name__}")
+    waypoints = validate_waypoints(robot, waypoints_q)
+    if waypoints.shape[0] < 4:
+        raise PlanningError(f"plan_path_parameter needs >= 4 waypoints (a ramp stage at each "
+                            f"end and >= 1 constant-speed stage), got {waypoints.shape[0]}")
+    tau_max = options.torque_fraction * robot.effort_limits
+    data = robot.new_data()
+    for i in (0, len(waypoints) - 1):  # eq. 4 as resolved: at rest u = g(q)
+        gravity = pin.computeGeneralizedGravity(robot.model, data, waypoints[i])
+        over = np.flatnonzero(np.abs(gravity) > tau_max)
+        if over.size:
+            j = int(over[0])
+            raise PlanningError(f"infeasible: at rest at waypoint {i} joint "
+                                f"{ARM_JOINT_NAMES[j]} holds {abs(gravity[j]):.2f} N m of "
+                                f"gravity torque, above {tau_max[j]:.2f} N m")
+    dyn = _dynamics(robot)
+    points = np.array([robot.tcp_pose(q, data).translation for q in waypoints])
+    curve = waypoint_curve(points)
+    lengths = piece_arc_lengths(curve)
+    waypoint_s = np.concatenate([[0.0], np.cumsum(lengths)])
+    layout = make_layout(robot.nq, waypoint_s, options.intervals_per_stage,
+                         options.ramp_intervals)
+    return _Problem(robot, dyn, waypoints, curve, layout, lengths, tau_max, options)
+
+
+def _initial_point(problem: _Problem) -> tuple[np.ndarray, float]:
+    """x0 and its v_d [m/s]: the arc-length joint path of the waypoint spline
+    (``arc_length_guess``) at the largest v_d its q̈ and q̇ limits allow (× ``_GUESS_MARGIN``),
+    the ramps on it with ``ramp_law``."""
+    robot, layout, n = problem.robot, problem.layout, problem.robot.nq
+    points = problem.curve(problem.curve.x)
+    guess = arc_length_guess(problem.dyn.tcp, problem.waypoints, points,
+                             problem.stage_lengths_m)
+    spline, s = guess.spline, layout.knot_s
+    acc, vel = robot.acceleration_limits, robot.velocity_limits
+    worst = max(np.max(np.abs(spline(s, 2)) / acc), 1e-12)  # |q''| v² ≤ q̈_max
+    v0 = min(1.0 / np.sqrt(worst), float(np.min(vel / np.maximum(np.abs(spline(s, 1)),
+                                                                  1e-12))))
+    tau = np.linspace(0.0, 1.0, 41)
+    for r in range(2):  # the ramp law's q̈ at v = 1, scaled by v²
+        z = _ramp_states(guess, problem.stage_lengths_m, r, tau, 1.0)
+        v0 = min(v0, 1.0 / np.sqrt(max(np.max(np.abs(z[2 * n:]) / acc[:, None]), 1e-12)))
+    v0 *= _GUESS_MARGIN
+    x0 = np.zeros(layout.n_variables)
+    x0[layout.knot_q] = spline(s).T
+    x0[layout.knot_qs] = v0 * spline(s, 1).T  # q_τ = q' v_ref (τ = s / v_ref)
+    x0[layout.knot_qss] = v0**2 * spline(s, 2).T
+    m = problem.options.ramp_intervals
+    for r in range(2):
+        x0[layout.ramp_grid[r]] = _ramp_states(guess, problem.stage_lengths_m, r,
+                                               np.arange(m + 1) / m, v0)
+        x0[layout.ramp_mid[r]] = _ramp_states(guess, problem.stage_lengths_m, r,
+                                              (np.arange(m) + 0.5) / m, v0)
+        length = problem.stage_lengths_m[0 if r == 0 else -1]
+        x0[layout.ramp_dt[r]] = 2.0 * length / v0 / m / DT_REF_S  # T_r = 2 l / v
+    x0[layout.u] = 1.0  # u = v_ref / v_d
+    return x0, v0
+
+
+def _ramp_states(guess: ArcLengthGuess, lengths: np.ndarray, ramp: int, tau: np.ndarray,
+                 speed: float) -> np.ndarray:
+    """(3n, len(tau)) q, q̇, q̈ of ramp ``ramp`` on the guess path at normalised times ``tau``
+    of the ``ramp_law`` reaching ``speed`` [m/s]."""
+    length = lengths[0] if ramp == 0 else lengths[-1]
+    start = guess.waypoint_s[0] if ramp == 0 else guess.waypoint_s[-2]
+    f, d1, d2 = ramp_law(tau, ramp == 0)
+    s, s_dot, s_ddot = start + length * f, speed * d1 / 2.0, speed**2 * d2 / (4.0 * length)
+    q, qs, qss = guess.spline(s), guess.spline(s, 1), guess.spline(s, 2)
+    qd = qs * s_dot[:, None]
+    qdd = qss * s_dot[:, None] ** 2 + qs * s_ddot[:, None]
+    return np.vstack([q.T, qd.T, qdd.T])
+
+
+def _blocks(problem: _Problem, x0: np.ndarray, v0: float) -> list:
+    """All constraint blocks, tube foot points from the TCP positions of ``x0``."""
+    layout, dyn, robot, curve = problem.layout, problem.dyn, problem.robot, problem.curve
+    n, opts = robot.nq, problem.options
+    q_knot = x0[layout.knot_q]
+    qm = 0.5 * (q_knot[:, :-1] + q_knot[:, 1:]) + layout.knot_h / v0 * (
+        x0[layout.knot_qs][:, :-1] - x0[layout.knot_qs][:, 1:]) / 8.0
+    stage_knot = np.concatenate([layout.knot_stage, layout.knot_stage[-1:]]) + 1
+    last = len(problem.stage_lengths_m) - 1
+    tube_knot = _tube_params(dyn, curve, q_knot, stage_knot, opts.path_tolerance_m, last)
+    tube_mid = _tube_params(dyn, curve, qm, layout.knot_stage + 1, opts.path_tolerance_m, last)
+    ramp_stage = np.where(ramp_tube_stage(layout) == 0, 0, last)
+    z_ramp = x0[ramp_tube_points(layout)]
+    tube_ramp = _tube_params(dyn, curve, z_ramp[:n], ramp_stage, opts.path_tolerance_m, last)
+    z = x0[ramp_intervals(layout)]  # (9n + 1, 2 n_r)
+    nz = 3 * n
+    between = ramp_between_q(z[:nz], z[nz:2 * nz], z[2 * nz:3 * nz], DT_REF_S * z[3 * nz], n)
+    interval_stage = np.repeat([0, last], opts.ramp_intervals)
+    tube_between = np.vstack([_tube_params(dyn, curve, q, interval_stage,
+                                           opts.path_tolerance_m, last) for q in between])
+    ramp_speed = np.linalg.norm(np.asarray(dyn.tcp.map(z_ramp.shape[1])(
+        z_ramp[:n], z_ramp[n:2 * n])[2]), axis=0)
+    flags = np.ones(last + 1, dtype=bool)
+    flags[[0, -1]] = False
+    kappa = (opts.curvature_bound.per_stage(curve, flags) if opts.curvature_bound is not None
+             else np.full(last + 1, np.inf))
+    return (interior_blocks(dyn, layout, (tube_knot, tube_mid),
+                            kappa[layout.knot_stage + 1] ** 2, robot.acceleration_limits,
+                            robot.velocity_limits, v0)
+            + ramp_blocks(dyn, layout, tube_ramp, tube_between, (kappa[0], kappa[-1]),
+                          problem.tau_max, robot.effort_limits, robot.acceleration_limits, v0,
+                          np.maximum(ramp_speed, _CURVATURE_SCALE * v0))
+            + junction_blocks(layout))
+
+
+def _tube_params(dyn: CasadiDynamics, curve: CubicSpline, q: np.ndarray, stage: np.ndarray,
+                 tolerance_m: float, last: int) -> np.ndarray:
+    """(16, P) tube parameters of joint positions ``q`` (n, P) on curve pieces ``stage``:
+    foot parameter σ_0 (dense search), the piece's coefficients, σ range, 1 / tol²."""
+    points = np.asarray(dyn.tcp.map(q.shape[1])(q, np.zeros_like(q))[0]).T
+    sigma = np.linspace(_SIGMA_RANGE[0], _SIGMA_RANGE[1], 201)
+    knots, length = curve.x[:-1], np.diff(curve.x)
+    phi = knots[stage][:, None] + sigma[None, :] * length[stage][:, None]
+    c = curve(phi.ravel(), extrapolate=True).reshape(len(stage), sigma.size, 3)
+    sig0 = sigma[np.argmin(np.sum((c - points[:, None, :]) ** 2, axis=2), axis=1)]
+    coef = curve.c  # (4, N, 3), highest power first in φ − φ_p
+    powers = np.stack([coef[3], coef[2] * length[:, None], coef[1] * length[:, None] ** 2,
+                       coef[0] * length[:, None] ** 3], axis=2)  # (N, 3, 4): σ^0 … σ^3
+    pieces = powers.transpose(0, 2, 1).reshape(len(length), 12).T  # column-major (3, 4)
+    ranges = np.tile(np.array(_SIGMA_RANGE)[:, None], (1, len(stage)))
+    ranges[0, stage == 0] = 0.0
+    ranges[1, stage == last] = 1.0
+    return np.vstack([sig0[None, :], pieces[:, stage], ranges,
+                      np.full((1, len(stage)), 1.0 / (_TUBE_MARGIN * tolerance_m) ** 2)])
+
+
+def _bounds(problem: _Problem) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds: joint limits, waypoints (eq. 8), rest at both ends (eq. 4), Δt, w."""
+    layout, robot, wp = problem.layout, problem.robot, problem.waypoints
+    lbx, ubx = np.full(layout.n_variables, -np.inf), np.full(layout.n_variables, np.inf)
+    lbx[layout.knot_q] = robot.position_lower[:, None]
+    ubx[layout.knot_q] = robot.position_upper[:, None]
+    lbx[layout.knot_q[:, layout.waypoint_knot]] = wp[1:-1].T
+    ubx[layout.knot_q[:, layout.waypoint_knot]] = wp[1:-1].T
+    lower = np.concatenate([robot.position_lower, -robot.velocity_limits,
+                            -robot.acceleration_limits])
+    upper = np.concatenate([robot.position_upper, robot.velocity_limits,
+                            robot.acceleration_limits])
+    n = robot.nq
+    for r in range(2):
+        for idx in (layout.ramp_grid[r], layout.ramp_mid[r]):
+            lbx[idx], ubx[idx] = lower[:, None], upper[:, None]
+        grid = layout.ramp_grid[r]
+        rest, junction = (0, -1) if r == 0 else (-1, 0)
+        ends = (wp[0], wp[1]) if r == 0 else (wp[-1], wp[-2])
+        lbx[grid[:n, rest]] = ubx[grid[:n, rest]] = ends[0]
+        lbx[grid[:n, junction]] = ubx[grid[:n, junction]] = ends[1]
+        lbx[grid[n:, rest]] = ubx[grid[n:, rest]] = 0.0
+    lo, hi = problem.options.dt_bounds_s
+    lbx[layout.ramp_dt], ubx[layout.ramp_dt] = lo / DT_REF_S, hi / DT_REF_S
+    lbx[layout.u], ubx[layout.u] = _U_BOUNDS
+    return lbx, ubx
+
+
+def _ipopt_options(options: PathParameterOptions) -> dict:
+    """IPOPT with MUMPS, the settings of ``plan_time_optimal``."""
+    return {
+        "ipopt.linear_solver": "mumps",
+        "ipopt.mumps_pivot_order": 2,  # AMF
+        "ipopt.mumps_mem_percent": 50,
+        "ipopt.hessian_approximation": "exact",
+        "ipopt.tol": options.tolerance,
+        "ipopt.constr_viol_tol": options.tolerance,
+        "ipopt.max_iter": options.max_iterations,
+        "ipopt.mu_strategy": "adaptive",
+        "ipopt.print_level": 5 if options.verbose else 0,
+        "ipopt.sb": "yes",
+        "print_time": options.verbose,
+    }
