@@ -2,7 +2,7 @@
 
 ``finish_part(robot, workpiece, settings)`` builds the program (a raster over the part's region
 or the paper's weave, ``planners.programs``), plans it (v_d on the passes, the turns free below
-it; in pieces split at the turns, ``planners.program_planning``), runs the reference controller
+it; in pieces split at the turns, ``planners.trajectory.pieces``), runs the reference controller
 in the env on the plan's task and accumulates the Preston removal map
 (``surface_finish_env.removal``); it returns a ``FinishResult``. ``write_finish_outputs(result,
 folder)`` writes the files ``surface-finish finish`` leaves in ``--out`` (its module docstring
@@ -150,8 +150,8 @@ def _plan(robot: RobotModel, q: np.ndarray, on_pass: np.ndarray, settings: Finis
           executor: concurrent.futures.Executor | None, say: Callable[[str], None]
           ) -> tuple[OptimalTrajectory, str, int]:
     """The plan in pieces (falling back to one problem where that fails) or as one problem."""
-    from planners.program_planning import plan_program_in_pieces, split_at_turns
-    from planners.trajectory_optimization import nlp_variable_count, plan_time_optimal
+    from planners.trajectory.collocation import nlp_variable_count, plan_time_optimal
+    from planners.trajectory.pieces import plan_program_in_pieces, split_at_turns
 
     n_var = nlp_variable_count(robot.nq, len(q) - 1, settings.intervals_per_stage)
     options = dict(intervals_per_stage=settings.intervals_per_stage,

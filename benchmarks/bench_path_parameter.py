@@ -1,10 +1,10 @@
-"""Benchmark: the path-parameter planner (``planners.path_parameter``) against the collocation
-planner (``plan_time_optimal``) on the same cases, with the same dense checks.
+"""Benchmark: the path-parameter planner (``planners.trajectory.path_parameter``) against the
+collocation planner (``plan_time_optimal``) on the same cases, with the same dense checks.
 
 Cases: the UR10 blade weave (44 waypoints, and ``--sizes`` for scaling) and the UR5 blade
 weave (7 waypoints). Each method: IPOPT iterations, wall time (best of ``--repeats``, warm
 derivative cache: a first untimed run fills it), v_d, T_f, max path curvature (dense, where
-the speed ≥ 5 % of v_d) and the dense checks of ``planners.path_parameter.dense_checks``
+the speed ≥ 5 % of v_d) and the dense checks of ``planners.trajectory.path_parameter.dense_checks``
 (q̈ excess, tool-speed spread on the constant-speed stages, torque ratio, tube deviation,
 waypoint error). Both planners run with the path curvature bounded (``CurvatureBound()``,
 the smooth path) unless ``--no-curvature``.
@@ -29,10 +29,14 @@ import numpy as np
 
 from planners.errors import PlanningError
 from planners.parts import default_workpiece
-from planners.path_parameter import PathParameterOptions, dense_checks, plan_path_parameter
 from planners.programs import weave_waypoints
 from planners.robot import load_robot
-from planners.trajectory_optimization import CurvatureBound, plan_time_optimal
+from planners.trajectory.collocation import CurvatureBound, plan_time_optimal
+from planners.trajectory.path_parameter import (
+    PathParameterOptions,
+    dense_checks,
+    plan_path_parameter,
+)
 
 # Collocation figures measured before on the 2-core machine (README "The planner",
 # "Planning at program scale", bench_smooth_path.py): (wall [s], v_d [m/s]).
@@ -100,8 +104,8 @@ def fixed_ramp_speeds(robot_name: str, count: int, grid: int = 200) -> tuple[flo
     allows, against the optimized ramp's."""
     import toppra as ta
 
-    from planners.path_parameter import planner as pp
-    from planners.path_parameter.guess import arc_length_guess
+    from planners.trajectory.path_parameter import planner as pp
+    from planners.trajectory.path_parameter.guess import arc_length_guess
 
     robot = load_robot(robot_name)
     waypoints = weave_waypoints(robot, count, default_workpiece(robot_name)).q

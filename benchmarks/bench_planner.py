@@ -31,7 +31,7 @@ README's "tried, not adopted" figures).
         [--knots-only] [--ipopt-option NAME=VALUE ...]
 
 With ``--programs`` instead: raster programs on the UR10 blade at each of ``--margins`` (128 to
-765 waypoints), each planned in pieces (``planners.program_planning``, ``--workers`` side by
+765 waypoints), each planned in pieces (``planners.trajectory.pieces``, ``--workers`` side by
 side) and, up to ``--single-max-waypoints``, as one problem (IPOPT's wall time limited by
 ``--single-max-s``): waypoints, passes, pieces, variables, iterations, solves, status, total,
 total per waypoint, v_d, T_f, turn time and the dense q̈ and speed checks.
@@ -54,7 +54,7 @@ import toppra as ta
 from planners.errors import PlanningError
 from planners.robot import RobotModel, load_robot
 from planners.trajectory import OptimalTrajectory
-from planners.trajectory_optimization import (
+from planners.trajectory.collocation import (
     check_ipopt_options,
     plan_time_optimal,
     spline_guess,
@@ -286,7 +286,7 @@ def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
 
 @dataclass(frozen=True)
 class ProgramRow:
-    solver: str  # "single" (one problem) or "pieces" (planners.program_planning)
+    solver: str  # "single" (one problem) or "pieces" (planners.trajectory.pieces)
     margin_m: float
     n_waypoints: int
     n_passes: int
@@ -310,8 +310,8 @@ def program_table(margins: list[float], intervals: int, workers: int, single_max
     each planned in pieces and, up to ``single_max_waypoints``, as one problem (IPOPT's wall
     time limited to ``single_max_s``)."""
     from planners.parts import default_workpiece
-    from planners.program_planning import plan_program_in_pieces, split_at_turns
     from planners.programs import RasterPattern, raster_waypoints
+    from planners.trajectory.pieces import plan_program_in_pieces, split_at_turns
 
     robot = load_robot("ur10")
     rows = []

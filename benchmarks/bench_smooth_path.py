@@ -23,7 +23,7 @@ import numpy as np
 from baselines.evaluation import evaluate_episodes
 from baselines.policies import naive_policy, reference_policy
 from planners.robot import load_robot
-from planners.trajectory_optimization import CurvatureBound
+from planners.trajectory.collocation import CurvatureBound
 from surface_finish_env.planned_task import plan_weave_task
 from surface_finish_env.scenarios import make_scenario_env
 

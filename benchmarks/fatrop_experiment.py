@@ -16,7 +16,7 @@ but the fatrop nlpsol takes no custom Hessian (``hess_lag``), so CasADi's own de
 (v_d 0.2509992, T_f 1.9332773) in 39 iterations but 6.3–6.6 s against the project form's 4.2 s
 (denser midpoint path-tolerance Hessians).
 
-Formulation (same problem as planners/trajectory_optimization.py::plan_time_optimal with
+Formulation (same problem as planners/trajectory/collocation.py::plan_time_optimal with
 between_knots=False, midpoint torques unbounded (the project's lazy re-solve is not triggered on
 this case), curvature_bound=None):
   state  x_k = (q_k, qd_k, qdd_k, h_k, v_d)            (20)   k = 0..N
@@ -35,12 +35,10 @@ import casadi as ca
 import numpy as np
 
 from planners.cartesian_path import piece_arc_lengths
-from planners.casadi_dynamics import build_dynamics
-from planners.nlp_blocks import ConstraintBlock, assemble_nlp, default_cache_dir
 from planners.programs import weave_waypoints
 from planners.robot import load_robot
 from planners.trajectory import waypoint_curve
-from planners.trajectory_optimization import (
+from planners.trajectory.collocation import (
     _DT_REF_S,
     DT_BOUNDS_S,
     SIGMA_RANGE,
@@ -54,6 +52,8 @@ from planners.trajectory_optimization import (
     _stage_of_grid,
     spline_guess,
 )
+from planners.trajectory.dynamics import build_dynamics
+from planners.trajectory.nlp_blocks import ConstraintBlock, assemble_nlp, default_cache_dir
 
 NX = 20
 IQ, IQD, IQDD, IH, IV = slice(0, 6), slice(6, 12), slice(12, 18), 18, 19

@@ -129,7 +129,7 @@ def planned_task(robot_name: str, path_source: str | None = None) -> FinishingTa
 def shipped_planner_options() -> dict:
     """``plan_time_optimal`` options of the shipped blade plans: the path curvature bounded
     (``CurvatureBound()``), so that the optimizer's own path is smooth at the part's scale."""
-    from planners.trajectory_optimization import CurvatureBound
+    from planners.trajectory.collocation import CurvatureBound
 
     return {"curvature_bound": CurvatureBound()}
 
@@ -142,7 +142,7 @@ def plan_weave_task(
     from scratch with ``planner_options`` for ``plan_time_optimal`` (the shipped blade plans:
     ``shipped_planner_options()``; parts planned on the fly: eq. 7 only, as the curvature bound
     costs minutes there): (PlannedTaskData, OptimalTrajectory)."""
-    from planners.trajectory_optimization import plan_time_optimal
+    from planners.trajectory.collocation import plan_time_optimal
 
     workpiece = default_workpiece(robot.name) if workpiece is None else workpiece
     waypoints = weave_waypoints(robot, count, workpiece)

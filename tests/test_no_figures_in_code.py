@@ -115,8 +115,9 @@ def test_the_scan_reads_the_packages():
     """Not vacuous: it finds the package files, and their comments and docstrings."""
     files = package_files()
     assert len(files) > 50
-    assert any(p.name == "trajectory_optimization.py" for p in files)
-    texts = comments_and_docstrings((ROOT / "planners" / "trajectory_optimization.py").read_text())
+    assert any(p.name == "collocation.py" for p in files)
+    texts = comments_and_docstrings((ROOT / "planners" / "trajectory" / "collocation.py")
+                                    .read_text())
     assert len(texts) > 20
 
 

@@ -1,6 +1,6 @@
-"""The path-parameter planner (planners.path_parameter): dense checks of its trajectories,
-its v_d against the collocation planner's on the same problem, the waypoints exact, bad
-input named.
+"""The path-parameter planner (planners.trajectory.path_parameter): dense checks of its
+trajectories, its v_d against the collocation planner's on the same problem, the waypoints
+exact, bad input named.
 
 Tolerances: dense q̈ within 5 % of its bound (bounded at the knots and between them on the
 ramps, exactly on the interior where q'' is linear in s); tool-speed spread on the
@@ -17,9 +17,13 @@ import pytest
 
 from planners.errors import PlanningError
 from planners.parts import default_workpiece
-from planners.path_parameter import PathParameterOptions, dense_checks, plan_path_parameter
 from planners.programs import weave_waypoints
 from planners.robot import load_robot
+from planners.trajectory.path_parameter import (
+    PathParameterOptions,
+    dense_checks,
+    plan_path_parameter,
+)
 
 UR5_COLLOCATION_SPEED_MPS = 0.36578  # plan_time_optimal, UR5 blade 7 waypoints (bench)
 UR10_COLLOCATION_SPEED_MPS = 0.2508  # plan_time_optimal, UR10 blade 44 waypoints (README)

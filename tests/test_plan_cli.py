@@ -10,7 +10,7 @@ from planner_cases import ik_waypoints
 
 from baselines.cli import main
 from planners.robot import load_robot
-from planners.trajectory_optimization import nlp_variable_count
+from planners.trajectory.collocation import nlp_variable_count
 
 SUMMARY_KEYS = {"success", "solver_status", "iterations", "speed_mps", "duration_s",
                 "solve_time_s", "n_variables", "n_constraints", "torque_fraction",
@@ -92,7 +92,7 @@ def test_plan_output_paths_are_checked_before_the_solve(waypoints_file, tmp_path
                                                         monkeypatch, out, json_out, named):
     """A missing folder or a wrong suffix is named before any solve (the planner is never
     called) and nothing is written; no suffix is appended silently."""
-    import planners.trajectory_optimization as optimization
+    import planners.trajectory.collocation as optimization
 
     def never(*args, **kwargs):
         raise AssertionError("the planner ran before the output paths were checked")
@@ -143,7 +143,7 @@ def test_plan_defaults_are_the_planners():
     import inspect
 
     from baselines.cli import build_parser
-    from planners.trajectory_optimization import plan_time_optimal
+    from planners.trajectory.collocation import plan_time_optimal
 
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
@@ -161,7 +161,7 @@ def test_plan_prints_its_size_first_and_stops_cleanly_on_ctrl_c(waypoints_file, 
                                                                 capsys, monkeypatch):
     """The problem's size is printed before the solve starts; Ctrl-C during the solve ends
     the command with status 130 and writes nothing."""
-    import planners.trajectory_optimization as optimization
+    import planners.trajectory.collocation as optimization
 
     def interrupted(*args, **kwargs):
         assert "variables" in capsys.readouterr().err  # printed before the solve

@@ -212,7 +212,7 @@ def test_a_wrist_without_room_for_the_turns_is_a_named_error():
 def test_constant_speed_on_the_passes_only():
     """``plan_time_optimal(constant_speed_stages=...)``: ‖J_v q̇‖ = v_d on every grid point of a
     pass stage (to the solver's tolerance), ≤ v_d in the turns, which it takes slower."""
-    from planners.trajectory_optimization import plan_time_optimal
+    from planners.trajectory.collocation import plan_time_optimal
 
     robot = load_robot("ur10")
     # two passes across the blade's narrowest region, 3 waypoints each, one turn of 5

@@ -16,7 +16,7 @@ from baselines.robot_program import (
 from planners.parts import default_workpiece
 from planners.programs import weave_waypoints
 from planners.robot import load_robot
-from planners.trajectory_optimization import plan_time_optimal
+from planners.trajectory.collocation import plan_time_optimal
 from surface_finish_env.config import SetupConfig
 from surface_finish_env.mjcf import SERVO_BANDWIDTH_RAD_S
 

@@ -10,7 +10,7 @@ from scipy.interpolate import CubicSpline
 from planners.errors import PlanningError
 from planners.robot import load_robot
 from planners.trajectory import distance_to_curve, hermite_simpson_sample
-from planners.trajectory_optimization import plan_time_optimal
+from planners.trajectory.collocation import plan_time_optimal
 
 
 def test_interpolant_reproduces_a_cubic_exactly():

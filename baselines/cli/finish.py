@@ -79,7 +79,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         f"{settings.torque_fraction})")
     p.add_argument("--solver", default=settings.solver, choices=SOLVERS,
                    help="pieces (default): the program split at its turns, the pieces planned "
-                        "side by side, one v_d (planners.program_planning; the tool stops in "
+                        "side by side, one v_d (planners.trajectory.pieces; the tool stops in "
                         "the split turns), falling back to single with a warning where that "
                         "fails or the program has no turn to split; single: one problem")
     p.add_argument("--workers", type=positive_int, default=settings.workers,

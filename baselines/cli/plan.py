@@ -62,7 +62,7 @@ def _plan_path_parameter(args: argparse.Namespace, robot, waypoints, progress):
     """``plan_path_parameter`` with the options the command line sets (the rest its
     defaults: its own intervals per stage, the curvature bound on)."""
     from planners.errors import PlanningError
-    from planners.path_parameter import PathParameterOptions, plan_path_parameter
+    from planners.trajectory.path_parameter import PathParameterOptions, plan_path_parameter
 
     if args.path_tolerance is None or args.end_stages != "ramp":
         raise PlanningError("--method path-parameter needs a --path-tolerance and the ramp end "
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from baselines.files import OutputPathError, check_output_path, write_json, write_npz
     from planners.errors import PlanningError
     from planners.robot import load_robot
-    from planners.trajectory_optimization import nlp_variable_count, plan_time_optimal
+    from planners.trajectory.collocation import nlp_variable_count, plan_time_optimal
 
     try:
         check_output_path(args.out, (".npz",), what="--out")

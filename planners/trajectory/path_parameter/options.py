@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from planners.errors import PlanningError
-from planners.trajectory_optimization import DT_BOUNDS_S, CurvatureBound
+from planners.trajectory.collocation import DT_BOUNDS_S, CurvatureBound
 
 
 def _default_curvature() -> CurvatureBound:

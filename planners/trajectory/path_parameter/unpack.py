@@ -6,8 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from planners.path_parameter.layout import DT_REF_S
 from planners.trajectory import OptimalTrajectory, SolverStats, distance_to_curve
+from planners.trajectory.path_parameter.layout import DT_REF_S
 
 _DENSE = 10  # dense samples per interval of the curvature and tube figures
 _CURVATURE_MIN_SPEED = 0.05  # curvature skips samples slower than this share of v_d

@@ -12,10 +12,10 @@ import pytest
 from planner_cases import ik_waypoints
 
 from planners.errors import PlanningError
-from planners.nlp_blocks import compiler_available
 from planners.robot import load_robot
 from planners.trajectory import distance_to_curve, waypoint_curve
-from planners.trajectory_optimization import CurvatureBound, plan_time_optimal
+from planners.trajectory.collocation import CurvatureBound, plan_time_optimal
+from planners.trajectory.nlp_blocks import compiler_available
 
 N_INTERVALS = 4
 BETWEEN_KNOTS = 1.15  # curvature over its bound between the knots (see the curvature test)
@@ -292,7 +292,7 @@ def test_automatic_jit_compiles_small_grids_only_with_the_cache(robot, waypoints
     """``jit=None`` compiles the derivative code of a small grid (13 points, far below the
     200 that repay a compile without the cache) when the cache is on: the compile is paid
     once per robot and block structure. Without the cache the small grid is not compiled."""
-    import planners.nlp_blocks as nlp_blocks
+    import planners.trajectory.nlp_blocks as nlp_blocks
 
     compiled = []
     real = nlp_blocks._compile
@@ -314,7 +314,7 @@ def test_a_damaged_cached_library_is_compiled_again(tmp_path, damage):
     compiled again, gives the right values, and the cache holds an intact copy afterwards."""
     import casadi as ca
 
-    from planners.nlp_blocks import _compile
+    from planners.trajectory.nlp_blocks import _compile
 
     x = ca.SX.sym("x", 2)
     function = ca.Function("cache_probe", [x], [ca.sin(x[0]) * x[1] ** 2])
@@ -336,7 +336,7 @@ def test_amf_ordering_gives_the_plan_of_mumps_automatic_choice(robot, waypoints,
     """The default fill-reducing ordering of the KKT factorization is MUMPS's AMF (faster on
     large programs, see ``_ipopt_options``); MUMPS's automatic choice, still selectable, solves
     the same problem to the same plan (v_d, T_f, trajectory) within the solver tolerance."""
-    from planners.trajectory_optimization import _ipopt_options
+    from planners.trajectory.collocation import _ipopt_options
 
     assert _ipopt_options(True, 1e-8, 10, False)["ipopt.mumps_pivot_order"] == 2
     auto = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=False,

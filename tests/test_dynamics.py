@@ -10,8 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planners.casadi_dynamics import build_dynamics, joint_axes
 from planners.robot import load_robot
+from planners.trajectory.dynamics import build_dynamics, joint_axes
 
 
 @pytest.fixture(scope="module", params=["ur10", "ur5"])

@@ -1,4 +1,4 @@
-"""Constraint blocks of the path-parameter NLP (``planners.nlp_blocks`` blocks, exact
+"""Constraint blocks of the path-parameter NLP (``planners.trajectory.nlp_blocks`` blocks, exact
 derivatives per block).
 
 Interior, in the arc length s [m] of the tool, variables in τ = s / v_ref (v_d constant, so
@@ -26,10 +26,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from planners.casadi_dynamics import CasadiDynamics
-from planners.nlp_blocks import ConstraintBlock
-from planners.path_parameter.layout import DT_REF_S
 from planners.trajectory import hermite_simpson_cubic
+from planners.trajectory.dynamics import CasadiDynamics
+from planners.trajectory.nlp_blocks import ConstraintBlock
+from planners.trajectory.path_parameter.layout import DT_REF_S
 
 _ACCELERATION_SAMPLES = (1 / 6, 1 / 3, 2 / 3, 5 / 6)  # ramp q̈ rows between knots (τ / h)
 _VELOCITY_SAMPLES = (0.0, 0.25, 0.5, 0.75)  # interior |q'| rows in each interval (τ / h)

@@ -15,7 +15,7 @@ keep the time-domain Hermite–Simpson stages of ``plan_time_optimal`` (with a m
 speed), joined to the interior at waypoints 1 and N−1 by q̇ u = q_τ, q̈ u² = q_ττ.
 Objective (eq. 11): T_f = (L_interior / v_ref) u + Σ_ramps n_r Δt_r, plus a small convex
 tie-breaker (``PathParameterOptions.smoothing``). One IPOPT solve (MUMPS) with the exact
-derivatives of ``planners.nlp_blocks``.
+derivatives of ``planners.trajectory.nlp_blocks``.
 """
 
 from __future__ import annotations
@@ -31,10 +31,13 @@ from scipy import sparse
 from scipy.interpolate import CubicSpline
 
 from planners.cartesian_path import piece_arc_lengths
-from planners.casadi_dynamics import CasadiDynamics, build_dynamics
 from planners.errors import PlanningError
-from planners.nlp_blocks import assemble_nlp, compiler_available, default_cache_dir
-from planners.path_parameter.blocks import (
+from planners.robot import ARM_JOINT_NAMES, RobotModel
+from planners.trajectory import OptimalTrajectory, waypoint_curve
+from planners.trajectory.collocation import IpoptProgressCallback, validate_waypoints
+from planners.trajectory.dynamics import CasadiDynamics, build_dynamics
+from planners.trajectory.nlp_blocks import assemble_nlp, compiler_available, default_cache_dir
+from planners.trajectory.path_parameter.blocks import (
     interior_blocks,
     junction_blocks,
     ramp_between_q,
@@ -43,13 +46,10 @@ from planners.path_parameter.blocks import (
     ramp_tube_points,
     ramp_tube_stage,
 )
-from planners.path_parameter.guess import ArcLengthGuess, arc_length_guess, ramp_law
-from planners.path_parameter.layout import DT_REF_S, Layout, make_layout
-from planners.path_parameter.options import PathParameterOptions
-from planners.path_parameter.unpack import unpack_trajectory
-from planners.robot import ARM_JOINT_NAMES, RobotModel
-from planners.trajectory import OptimalTrajectory, waypoint_curve
-from planners.trajectory_optimization import IpoptProgressCallback, validate_waypoints
+from planners.trajectory.path_parameter.guess import ArcLengthGuess, arc_length_guess, ramp_law
+from planners.trajectory.path_parameter.layout import DT_REF_S, Layout, make_layout
+from planners.trajectory.path_parameter.options import PathParameterOptions
+from planners.trajectory.path_parameter.unpack import unpack_trajectory
 from planners.worker_pool import interruptible
 
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")

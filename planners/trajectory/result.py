@@ -42,7 +42,7 @@ class SolverStats:
 class SolverWarmStart:
     """What a solve leaves to a later solve of the same waypoints and grid (``plan_time_optimal``
     from ``initial_trajectory``): IPOPT's multipliers at the solution and the lazy rows its
-    last round held (see ``planners.trajectory_optimization``)."""
+    last round held (see ``planners.trajectory.collocation``)."""
 
     constraint_multipliers: dict[str, np.ndarray]  # λ_g of each constraint group, by name
     bound_multipliers: np.ndarray  # λ_x, one per NLP variable

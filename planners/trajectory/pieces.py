@@ -24,7 +24,7 @@ over the whole program: it is a feasible point of that problem, with rest impose
 split waypoints (the pieces agree on v_d within ``_SPEED_RTOL``). Its v_d is therefore at most
 the single problem's global optimum and its T_f at least that, by the time the tool takes to
 stop and restart in each split turn. IPOPT finds local optima of this nonconvex problem, and
-on the blade rasters the pieces' v_d is the higher one (``tests/test_program_planning.py``
+on the blade rasters the pieces' v_d is the higher one (``tests/test_pieces.py``
 compares the two; figures: docs/planner.md, "Planning in pieces",
 ``benchmarks/bench_planner.py --programs``). The cost is linear in the program's length by
 construction.
@@ -41,7 +41,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from planners.casadi_dynamics import build_dynamics
 from planners.errors import PlanningError
 from planners.robot import RobotModel
 from planners.trajectory import (
@@ -50,7 +49,8 @@ from planners.trajectory import (
     distance_to_curve,
     waypoint_curve,
 )
-from planners.trajectory_optimization import plan_time_optimal, validate_waypoints
+from planners.trajectory.collocation import plan_time_optimal, validate_waypoints
+from planners.trajectory.dynamics import build_dynamics
 from planners.worker_pool import process_pool
 
 MIN_STAGES_PER_PIECE = 8  # a split is skipped where it would leave a shorter piece

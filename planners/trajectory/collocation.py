@@ -97,15 +97,7 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
 from planners.cartesian_path import piece_arc_lengths
-from planners.casadi_dynamics import CasadiDynamics, build_dynamics
 from planners.errors import PlanningError
-from planners.nlp_blocks import (
-    BlockNlp,
-    ConstraintBlock,
-    assemble_nlp,
-    compiler_available,
-    default_cache_dir,
-)
 from planners.robot import ARM_JOINT_NAMES, RobotModel
 from planners.trajectory import (
     OptimalTrajectory,
@@ -114,6 +106,14 @@ from planners.trajectory import (
     distance_to_curve,
     hermite_simpson_cubic,
     waypoint_curve,
+)
+from planners.trajectory.dynamics import CasadiDynamics, build_dynamics
+from planners.trajectory.nlp_blocks import (
+    BlockNlp,
+    ConstraintBlock,
+    assemble_nlp,
+    compiler_available,
+    default_cache_dir,
 )
 from planners.worker_pool import interruptible
 
@@ -315,7 +315,7 @@ def plan_time_optimal(
             every interval anyway, and the first solve without them is the cheaper
             (measured: docs/planner.md, "Adopted", ``bench_planner.py --programs``).
         speed_limit_mps: an upper bound on v_d [m/s] (the common speed of a program planned in
-            pieces, ``planners.program_planning``: minimum time puts v_d on the bound where the
+            pieces, ``planners.trajectory.pieces``: minimum time puts v_d on the bound where the
             stages allow it); ``None``: unbounded.
         initial_trajectory: start IPOPT from this solution of the same waypoints and
             intervals instead of the spline guess, slowed down uniformly (q̇ × r, q̈ × r²,

@@ -1,4 +1,4 @@
-"""A program planned in pieces (``planners.program_planning``) against the single problem.
+"""A program planned in pieces (``planners.trajectory.pieces``) against the single problem.
 
 The joined trajectory must be a feasible point of the single problem over the whole program
 (every waypoint passed, one v_d on every pass stage, the whole program's waypoint curve and
@@ -15,16 +15,16 @@ import pytest
 from planners.cartesian_path import piece_arc_lengths
 from planners.errors import PlanningError
 from planners.parts import default_workpiece
-from planners.program_planning import (
+from planners.programs import RasterPattern, raster_waypoints
+from planners.robot import load_robot
+from planners.trajectory import waypoint_curve
+from planners.trajectory.collocation import plan_time_optimal
+from planners.trajectory.pieces import (
     _SPEED_RTOL,
     ProgramPieces,
     plan_program_in_pieces,
     split_at_turns,
 )
-from planners.programs import RasterPattern, raster_waypoints
-from planners.robot import load_robot
-from planners.trajectory import waypoint_curve
-from planners.trajectory_optimization import plan_time_optimal
 
 N_INTERVALS = 4
 
@@ -168,7 +168,7 @@ def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, progra
     """A free solve of piece 0 that fails (as IPOPT's "Restoration_Failed" on the cylinder's
     first piece at a 60 mm margin) is planned again with v_d bounded by the slowest other
     piece; failing that too, the plan fails naming the piece."""
-    import planners.program_planning as program_planning
+    import planners.trajectory.pieces as program_planning
 
     _, _, pieces, flags = planned
     real = program_planning._plan_piece
