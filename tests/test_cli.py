@@ -92,3 +92,10 @@ def test_waypoints_writes_exactly_the_named_file(tmp_path):
     assert main(["waypoints", "--robot", "ur5", "--count", "5", "--out", str(out)]) == 0
     q = np.load(out)
     assert q.shape == (5, 6) and list(tmp_path.iterdir()) == [out]
+
+
+def test_demo_help_shows_its_defaults():
+    text = build_parser()._subparsers._group_actions[0].choices["demo"].format_help()
+    for default in ("(default: ur10)", "(default: 44)", "(default: nominal)",
+                    "(default: demo_output)"):
+        assert default in " ".join(text.split()), default
