@@ -7,7 +7,18 @@ Writes ``DIR/cutout_sheet.stl`` (a gently curved 0.30 × 0.24 m sheet, 4 mm tria
 ``surface-finish finish --workpiece DIR/cutout_sheet.stl --out DIR/run`` with every other
 setting at its default, and prints what the issue asks of it: completion, coverage of the
 region around the hole, in-contact samples inside the hole (the cut-out grown by the pad's
-radius), force RMSE on the passes and removal-depth CoV.
+radius), force RMSE on the passes and removal-depth CoV. ``--measure-only`` reads those
+figures again from an earlier run's ``DIR/run`` and ``DIR/summary.json``.
+
+What is measured (docs/regions.md, "The cut-out sheet"):
+
+- **Inside the hole**: in-contact samples whose pad tip lies within the pad's radius of the
+  cut-out (the cut-out grown by a disc of that radius, its corners rounded: there the pad
+  overlaps it).
+- **Coverage around the hole**: the share of the region the margin leaves (the removal map's
+  ``margin_mask``: the footprint at least the margin from the outline and from the hole)
+  within 40 mm of the hole with any removal. The map's finished region (``region_mask``, inset
+  by the margin plus the contact spot's radius) within the same 40 mm is printed too.
 """
 
 from __future__ import annotations
@@ -29,8 +40,16 @@ def sheet_height(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def in_hole(x: np.ndarray, y: np.ndarray, grow_m: float = 0.0) -> np.ndarray:
+    """Whether (x, y) lies in the cut-out grown by ``grow_m`` on every side (square corners:
+    the faces the mesh leaves out)."""
     cx, cy, hx, hy = HOLE
     return (np.abs(x - cx) <= hx + grow_m) & (np.abs(y - cy) <= hy + grow_m)
+
+
+def hole_distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Plan distance [m] from (x, y) to the cut-out (0 inside it)."""
+    cx, cy, hx, hy = HOLE
+    return np.hypot(np.maximum(np.abs(x - cx) - hx, 0.0), np.maximum(np.abs(y - cy) - hy, 0.0))
 
 
 def write_mesh(path: Path) -> Path:
@@ -55,42 +74,62 @@ def write_mesh(path: Path) -> Path:
     return path
 
 
+def measure(out: Path) -> dict:
+    """The issue's figures of the run in ``out`` (module docstring)."""
+    from planners.parts import load_workpiece
+
+    summary = json.loads((out / "summary.json").read_text())
+    workpiece = load_workpiece(out / "cutout_sheet.stl")
+    with np.load(out / "run" / "rollout.npz") as r:
+        tips = workpiece.to_local(r["pad_tip_world_m"])
+        contact = r["in_contact"].astype(bool)
+    near = hole_distance(tips[:, 0], tips[:, 1])
+    with np.load(out / "run" / "removal_map.npz") as m:
+        X, Y = np.meshgrid(m["x_m"], m["y_m"])
+        around = (hole_distance(X, Y) <= 0.04) & ~in_hole(X, Y)
+        removed = m["depth_m"] > 0.0
+        margin_band = m["margin_mask"] & around
+        region_band = m["region_mask"] & around
+    return {**summary,
+            "in_contact_inside_hole": int(np.sum(contact & (near < PAD_RADIUS_M))),
+            "in_contact_inside_hole_square": int(np.sum(
+                contact & in_hole(tips[:, 0], tips[:, 1], PAD_RADIUS_M))),
+            "closest_contact_to_hole_m": float(near[contact].min()),
+            "coverage_around_hole": float(removed[margin_band].mean()),
+            "coverage_around_hole_finished_region": float(removed[region_band].mean())}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--mesh-only", action="store_true")
+    p.add_argument("--measure-only", action="store_true")
     args = p.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    mesh = write_mesh(args.out / "cutout_sheet.stl")
-    print(f"wrote {mesh}")
-    if args.mesh_only:
-        return
-    from baselines.cli import main as cli
+    code = "not run (--measure-only)"
+    if not args.measure_only:
+        mesh = write_mesh(args.out / "cutout_sheet.stl")
+        print(f"wrote {mesh}")
+        if args.mesh_only:
+            return
+        from baselines.cli import main as cli
 
-    run = args.out / "run"
-    code = cli(["finish", "--workpiece", str(mesh), "--out", str(run), "--overwrite",
-                "--json", str(args.out / "summary.json")])
-    summary = json.loads((args.out / "summary.json").read_text())
-    from planners.parts import load_workpiece
-
-    workpiece = load_workpiece(mesh)
-    with np.load(run / "rollout.npz") as r:
-        tips = workpiece.to_local(r["pad_tip_world_m"])
-        contact = r["in_contact"].astype(bool)
-    inside = int(np.sum(contact & in_hole(tips[:, 0], tips[:, 1], PAD_RADIUS_M)))
-    with np.load(run / "removal_map.npz") as m:
-        X, Y = np.meshgrid(m["x_m"], m["y_m"])
-        region = m["region_mask"]
-        band = region & in_hole(X, Y, 0.04) & ~in_hole(X, Y, 0.0)
-        removed = m["depth_m"] > 0.0
-        around = float(removed[band].mean()) if band.any() else float("nan")
-    print(f"finish exit {code}: completion {summary['completion_rate']:.2f}, coverage "
-          f"{summary['coverage_fraction']:.3f} (region), {around:.3f} (40 mm around the hole), "
-          f"in-contact samples inside the hole (grown by the pad radius) {inside}, force RMSE "
-          f"{summary['force_rmse_N']:.3f} N, depth CoV {summary['removal_depth_cov']:.3f}, "
-          f"{summary['n_waypoints']} waypoints, {summary['n_passes']} passes, plan "
-          f"{summary['plan_wall_s']:.0f} s, v_d {summary['speed_mps']:.4f} m/s")
+        code = cli(["finish", "--workpiece", str(mesh), "--out", str(args.out / "run"),
+                    "--overwrite", "--json", str(args.out / "summary.json")])
+        if not (args.out / "summary.json").exists():
+            raise SystemExit(code)  # failed before the run: nothing to measure
+    f = measure(args.out)
+    print(f"finish exit {code}: completion {f['completion_rate']:.2f}, coverage "
+          f"{f['coverage_fraction']:.3f} (finished region), {f['coverage_around_hole']:.3f} "
+          f"(region left by the margin, within 40 mm of the hole; finished region there: "
+          f"{f['coverage_around_hole_finished_region']:.3f}), in-contact samples within the "
+          f"pad radius of the hole {f['in_contact_inside_hole']} (in the square-grown cut-out: "
+          f"{f['in_contact_inside_hole_square']}; closest contact "
+          f"{f['closest_contact_to_hole_m'] * 1e3:.1f} mm), force RMSE "
+          f"{f['force_rmse_N']:.3f} N, depth CoV {f['removal_depth_cov']:.3f}, "
+          f"{f['n_waypoints']} waypoints, {f['n_passes']} passes, plan "
+          f"{f['plan_wall_s']:.0f} s, v_d {f['speed_mps']:.4f} m/s")
 
 
 if __name__ == "__main__":

@@ -276,3 +276,52 @@ def test_a_hole_in_the_footprint_is_a_region_edge(sheet):
 
 def test_raster_errors_stay_named():
     assert issubclass(EmptyRegionError, RasterError)
+
+
+# ------------------------------------------------------------------ the cut-out sheet as a mesh
+
+
+def _bench_cutout():
+    """``benchmarks/bench_cutout_part.py`` (not a package: loaded by its path)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_cutout_part.py"
+    spec = importlib.util.spec_from_file_location("bench_cutout_part", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_cut_out_mesh_program_winds_within_the_wrist(tmp_path):
+    """The benchmark's open STL sheet with its 60 x 40 mm cut-out, finish's default pattern:
+    four cells joined (the greedy order wound the heading 9.9 rad, more than the last joint
+    takes); the cells are ordered and entered so that the run's heading (the reference
+    controller turns tool y onto the travel, eq. 32) keeps within the last joint's limits,
+    at any phase of the wrist: the program is reachable with no planning or simulation."""
+    from planners.programs.raster import _WINDING_BUDGET_RAD, path_heading, run_wrist_angles
+
+    bench = _bench_cutout()
+    workpiece = load_workpiece(bench.write_mesh(tmp_path / "cutout_sheet.stl"))
+    robot = load_robot("ur10")
+    result = raster_waypoints(robot, workpiece, RasterPattern())
+    raster = result.raster
+    assert raster.n_cells == 4 and raster.in_join.any()
+    assert np.all(result.q >= robot.position_lower) and np.all(result.q <= robot.position_upper)
+    for i in range(0, len(result.q), 17):
+        np.testing.assert_allclose(robot.tcp_pose(result.q[i]).translation,
+                                   raster.path.points_world[i], atol=1e-6)
+    run = run_wrist_angles(robot, raster, result.q)
+    lower, upper = robot.position_lower[-1], robot.position_upper[-1]
+    assert run.min() >= lower + 0.1 and run.max() <= upper - 0.1
+    # the winding fits the last joint whatever the wrist's phase: ≤ 4π − 0.2 − 2π rad
+    assert run.max() - run.min() <= (upper - lower) - 0.2 - 2.0 * np.pi
+    heading = path_heading(raster.path)
+    assert heading.max() - heading.min() < _WINDING_BUDGET_RAD + 0.5
+    _check_program(workpiece, raster, RasterPattern().margin_m)
+    # the pad (15 mm radius) never touches down in the cut-out: every point, turns and joins
+    # included, at least its radius from it
+    cx, cy, hx, hy = bench.HOLE
+    x, y = raster.points_part[:, 0], raster.points_part[:, 1]
+    distance = np.hypot(np.maximum(np.abs(x - cx) - hx, 0.0), np.maximum(np.abs(y - cy) - hy, 0.0))
+    assert distance.min() >= bench.PAD_RADIUS_M

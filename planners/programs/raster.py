@@ -30,7 +30,10 @@ Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, 
 - **Joins**: the cells run in turn (the nearest next, greedy), each joined to the next by a
   move in contact along the part (``raster_regions.join_path``: straight where it keeps the
   margin from the edge, else around the holes on a grid of the region), its points flagged
-  ``in_join`` and off the passes (``stage_on_pass`` is False there).
+  ``in_join`` and off the passes (``stage_on_pass`` is False there). Where the greedy order
+  winds the heading of travel (``path_heading``) more than ``_WINDING_BUDGET_RAD``, the cells'
+  order and the corner each is entered at (its first or last pass, either end) are chosen
+  instead so that it winds least (``_unwound``): the last joint follows that heading.
 - **Waypoints**: equal arc length on each pass (at most ``waypoint_spacing_m`` apart, on the
   surface), plus graded ones near each pass end (3, 9, 27, ... times the turn's point spacing
   from the end, below half the pass spacing), ``turn_waypoints`` interior points on each turn.
@@ -88,6 +91,9 @@ TURN_SHAPES = ("semicircle", "u")
 
 _COAXIAL = 0.999  # |last joint axis · tool z| above which the last joint rolls the tool
 _WRIST_MARGIN_RAD = 0.1  # kept from the last joint's limits by the run's wrist angles
+# the winding (span of ``path_heading``) of a program of several snakes that a last joint of
+# ±2π (the UR's) takes at any phase of its wrist, less the arm's own wrist motion over a part
+_WINDING_BUDGET_RAD = 2.0 * math.pi - 2.0 * _WRIST_MARGIN_RAD - 0.5
 _DENSE_STEP_M = 5e-4  # plan sampling of the pass curves and the cross-section arc
 _GRADING = 3.0  # ratio of successive waypoint distances from a pass end
 _SLOPE_WINDOW_M = 5e-3  # half width of the window a line's plan slope is taken over
@@ -328,63 +334,116 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
         return hole_xy is None or bool(hole_xy(*plan(uu, cc)).min() >= hole_clearance)
 
     chains = _chains(cells(pieces), pieces, line_c, edge, pattern, step, spot, turn_clear)
-    program = _order_chains(chains, line_c)
-
     bounds = (u_lo, u_hi, c_lo, c_hi)
     join_clearances = sorted({margin, min(margin, spot), 0.0}, reverse=True)
-    uu_parts, cc_parts, kind, p_index, cell_index, trims = [], [], [], [], [], []
-    exit_point = None
-    for cell, chain in enumerate(program):
-        for j, (k, s0, e0, s_region, e_region) in enumerate(chain.passes):
-            if j == 0 and exit_point is not None:
-                entry = np.array([s0, line_c[k](s0)])
-                poly = join_path(edge, exit_point, entry, bounds, join_clearances)
-                if poly is None:
-                    raise RasterGeometryError(
-                        f"the region of {workpiece.name} left by a margin of "
-                        f"{margin * 1e3:.1f} mm is in pieces the pad cannot move between on "
-                        f"the part")
-                ju, jc = _join_points(workpiece, plan, poly, pattern.waypoint_spacing_m,
-                                      end_spacing)
-                uu_parts.append(ju)
-                cc_parts.append(jc)
-                kind.append(np.full(ju.size, _JOIN))
-                p_index.append(np.full(ju.size, -1))
-                cell_index.append(np.full(ju.size, -1))
-            if j > 0:
-                tu, tc = chain.turns[j - 1]
-                uu_parts.append(tu)
-                cc_parts.append(tc)
-                kind.append(np.full(tu.size, _TURN))
-                p_index.append(np.full(tu.size, -1))
-                cell_index.append(np.full(tu.size, cell))
+    d_world = workpiece.R_world_workpiece @ np.array([d[0], d[1], 0.0])
+    pass_cache: dict = {}
+    join_cache: dict = {}
+
+    def pass_points(k: int, s0: float, e0: float) -> tuple[np.ndarray, np.ndarray]:
+        key = (k, s0, e0)
+        if key not in pass_cache:
             lo, hi = min(s0, e0), max(s0, e0)
             pu, pc = _pass_points(workpiece, plan, u, lines[k], lo, hi,
                                   pattern.waypoint_spacing_m, end_spacing)
-            if s0 > e0:
-                pu, pc = pu[::-1], pc[::-1]
-            uu_parts.append(pu)
-            cc_parts.append(pc)
-            kind.append(np.full(pu.size, _PASS))
-            p_index.append(np.full(pu.size, len(trims)))
-            cell_index.append(np.full(pu.size, cell))
-            trims.append((abs(s0 - s_region), abs(e0 - e_region)))
-            exit_point = np.array([pu[-1], pc[-1]])
-    uu = np.concatenate(uu_parts)
-    cc = np.concatenate(cc_parts)
-    kind_all = np.concatenate(kind)
-    x, y = plan(uu, cc)
-    points, normals = workpiece.surface_point(x, y)
-    d_world = workpiece.R_world_workpiece @ np.array([d[0], d[1], 0.0])
-    if pattern.hold_roll:
-        travel = np.broadcast_to(d_world, points.shape)
-    else:
-        travel = np.gradient(points, axis=0)
+            pass_cache[key] = (pu[::-1], pc[::-1]) if s0 > e0 else (pu, pc)
+        return pass_cache[key]
+
+    def straight_join(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        key = (tuple(p), tuple(q))
+        if key not in join_cache:
+            poly = join_path(edge, p, q, bounds, join_clearances)
+            if poly is None:
+                raise RasterGeometryError(
+                    f"the region of {workpiece.name} left by a margin of "
+                    f"{margin * 1e3:.1f} mm is in pieces the pad cannot move between on "
+                    f"the part")
+            join_cache[key] = poly
+        return join_cache[key]
+
+    def join_poly(p: np.ndarray, tp: np.ndarray, q: np.ndarray, tq: np.ndarray) -> np.ndarray:
+        # the join from p (the pass there runs along tp) to q (the next along tq); where it
+        # would double back along a pass (a cusp of the waypoint curve, which the time-optimal
+        # plan does not solve), a half circle a step-over across turns it round instead
+        key = (tuple(p), tuple(tp), tuple(q), tuple(tq))
+        if key in join_cache:
+            return join_cache[key]
+        poly = straight_join(p, q)
+        head, tail = [], []
+        start, end = p, q
+        if _doubles_back(tp, poly[1] - poly[0]):
+            cap = _cap(p, tp, q - p, step, turn_clear)
+            if cap is not None:
+                head, start = cap[:-1], cap[-1]
+        if _doubles_back(poly[-1] - poly[-2], tq):
+            cap = _cap(q, -tq, p - q, step, turn_clear)
+            if cap is not None:
+                tail, end = cap[::-1][1:], cap[-1]
+        if len(head) or len(tail):
+            middle = straight_join(start, end)
+            poly = np.vstack([*([head] if len(head) else []), middle,
+                              *([tail] if len(tail) else [])])
+        join_cache[key] = poly
+        return poly
+
+    def join(p: np.ndarray, tp: np.ndarray, q: np.ndarray,
+             tq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _join_points(workpiece, plan, join_poly(p, tp, q, tq),
+                            pattern.waypoint_spacing_m, end_spacing)
+
+    def assemble(program: list[_Chain]) -> dict:
+        uu_parts, cc_parts, kind, p_index, cell_index, trims = [], [], [], [], [], []
+        exit_point = exit_travel = None
+        for cell, chain in enumerate(program):
+            for j, (k, s0, e0, s_region, e_region) in enumerate(chain.passes):
+                pu, pc = pass_points(k, s0, e0)
+                if j == 0 and exit_point is not None:
+                    ju, jc = join(exit_point, exit_travel, np.array([pu[0], pc[0]]),
+                                  _unit(np.array([pu[1] - pu[0], pc[1] - pc[0]])))
+                    uu_parts.append(ju)
+                    cc_parts.append(jc)
+                    kind.append(np.full(ju.size, _JOIN))
+                    p_index.append(np.full(ju.size, -1))
+                    cell_index.append(np.full(ju.size, -1))
+                if j > 0:
+                    tu, tc = chain.turns[j - 1]
+                    uu_parts.append(tu)
+                    cc_parts.append(tc)
+                    kind.append(np.full(tu.size, _TURN))
+                    p_index.append(np.full(tu.size, -1))
+                    cell_index.append(np.full(tu.size, cell))
+                uu_parts.append(pu)
+                cc_parts.append(pc)
+                kind.append(np.full(pu.size, _PASS))
+                p_index.append(np.full(pu.size, len(trims)))
+                cell_index.append(np.full(pu.size, cell))
+                trims.append((abs(s0 - s_region), abs(e0 - e_region)))
+                exit_point = np.array([pu[-1], pc[-1]])
+                exit_travel = _unit(np.array([pu[-1] - pu[-2], pc[-1] - pc[-2]]))
+        uu, cc = np.concatenate(uu_parts), np.concatenate(cc_parts)
+        x, y = plan(uu, cc)
+        points, normals = workpiece.surface_point(x, y)
+        if pattern.hold_roll:
+            travel = np.broadcast_to(d_world, points.shape)
+        else:
+            travel = np.gradient(points, axis=0)
+        return {"uu": uu, "cc": cc, "x": x, "y": y, "kind": np.concatenate(kind),
+                "path": FinishingPath.along(points, normals, travel),
+                "p_index": np.concatenate(p_index), "cell_index": np.concatenate(cell_index),
+                "trims": trims}
+
+    built = assemble(_order_chains(chains, line_c))
+    if len(chains) > 1:
+        def mirror(chain: _Chain) -> _Chain | None:
+            return _mirrored(chain, line_c, edge, pattern, step, spot, turn_clear)
+
+        built = _unwound(chains, built, assemble, mirror, join_poly)
+    x, y, kind_all = built["x"], built["y"], built["kind"]
     local = np.stack([x, y, surface.height(x, y)], axis=1)
-    return RasterPath(FinishingPath.along(points, normals, travel), kind_all == _PASS,
-                      np.concatenate(p_index), local, step, d, pattern,
-                      cell_index=np.concatenate(cell_index), in_join=kind_all == _JOIN,
-                      end_trims_m=np.asarray(trims, dtype=float).reshape(-1, 2), gaps=gaps)
+    return RasterPath(built["path"], kind_all == _PASS, built["p_index"], local, step, d,
+                      pattern, cell_index=built["cell_index"], in_join=kind_all == _JOIN,
+                      end_trims_m=np.asarray(built["trims"], dtype=float).reshape(-1, 2),
+                      gaps=gaps)
 
 
 def raster_waypoints(robot: RobotModel, workpiece: Workpiece,
@@ -417,17 +476,26 @@ def run_wrist_angles(robot: RobotModel, raster: RasterPath, q: np.ndarray) -> np
     flange axis)."""
     data = robot.new_data()
     tool_z = raster.path.R_world_tool[:, :, 2]
-    tool_y = raster.path.R_world_tool[:, :, 1]
     axis = np.array([robot.tcp_jacobian_world(qi, data)[3:, -1] for qi in q])  # last joint
     along = np.sum(axis * tool_z, axis=1)
     if np.min(np.abs(along)) < _COAXIAL:
         return None
-    curve = waypoint_curve(raster.path.points_world)  # the TCP's: IK put it on every point
+    return q[:, -1] + np.sign(along) * path_heading(raster.path)
+
+
+def path_heading(path: FinishingPath) -> np.ndarray:
+    """The unwrapped angle [rad] (N,) about the tool axis from the program's tool y to the
+    direction of travel (the tangent of the waypoint curve the controller follows, made normal
+    to the tool axis) at each waypoint: what the last joint turns on top of the program's own
+    wrist angles (``run_wrist_angles``). Its span is the run's winding."""
+    tool_z = path.R_world_tool[:, :, 2]
+    tool_y = path.R_world_tool[:, :, 1]
+    curve = waypoint_curve(path.points_world)  # the TCP's: IK put it on every point
     travel = curve(curve.x, 1)  # the tangent of the waypoint curve the controller follows
     travel -= np.sum(travel * tool_z, axis=1, keepdims=True) * tool_z
     heading = np.arctan2(np.sum(np.cross(tool_y, travel) * tool_z, axis=1),
                          np.sum(tool_y * travel, axis=1))  # tool y → travel, about tool z
-    return q[:, -1] + np.sign(along) * np.unwrap(heading)
+    return np.unwrap(heading)
 
 
 def _room_for_the_heading(robot: RobotModel, raster: RasterPath, q: np.ndarray) -> np.ndarray:
@@ -558,28 +626,183 @@ def _chains(cell_list, pieces, line_c, edge, pattern: RasterPattern, step: float
     is split where no turn (``_fit_turn``) fits between two of its passes."""
     out = []
     for cell in cell_list:
-        chain = None
-        for k, i in cell:
-            ua, ub = pieces[k][i]
-            if chain is None:
-                chain = _Chain([[k, ua, ub, ua, ub]], [])
-                continue
-            forward = len(chain.passes) % 2 == 0
-            s, e = (ua, ub) if forward else (ub, ua)
-            new = [k, s, e, s, e]
-            fitted = _fit_turn(chain.passes[-1], new, line_c, edge, pattern, step, spot,
-                               clear)
-            if fitted is None:
-                out.append(chain)
-                chain = _Chain([[k, ua, ub, ua, ub]], [])
-                continue
-            (end_prev, start_new), turn = fitted
-            chain.passes[-1][2] = end_prev
-            new[1] = start_new
-            chain.passes.append(new)
-            chain.turns.append(turn)
-        out.append(chain)
+        out += _snakes([(k, *pieces[k][i]) for k, i in cell], True, line_c, edge, pattern,
+                       step, spot, clear)
     return out
+
+
+def _snakes(passes: list[tuple[int, float, float]], forward_first: bool, line_c, edge,
+            pattern: RasterPattern, step: float, spot: float, clear) -> list[_Chain]:
+    """The ``passes`` ((line, u_start, u_end) in order) as snakes: the first along +d where
+    ``forward_first``, else along −d, the next opposite, and so on; split where no turn fits
+    (``_fit_turn``)."""
+    out = []
+    chain = None
+    for k, ua, ub in passes:
+        if chain is None:
+            s, e = (ua, ub) if forward_first else (ub, ua)
+            chain = _Chain([[k, s, e, s, e]], [])
+            continue
+        forward = (len(chain.passes) % 2 == 0) == forward_first
+        s, e = (ua, ub) if forward else (ub, ua)
+        new = [k, s, e, s, e]
+        fitted = _fit_turn(chain.passes[-1], new, line_c, edge, pattern, step, spot, clear)
+        if fitted is None:
+            out.append(chain)
+            s, e = (ua, ub) if forward_first else (ub, ua)
+            chain = _Chain([[k, s, e, s, e]], [])
+            continue
+        (end_prev, start_new), turn = fitted
+        chain.passes[-1][2] = end_prev
+        new[1] = start_new
+        chain.passes.append(new)
+        chain.turns.append(turn)
+    out.append(chain)
+    return out
+
+
+def _mirrored(chain: _Chain, line_c, edge, pattern: RasterPattern, step: float, spot: float,
+              clear) -> _Chain | None:
+    """``chain`` with every pass run the other way (its first pass along −d, entered at the
+    other end), its turns fitted again; None where a turn does not fit."""
+    passes = [(k, min(sr, er), max(sr, er)) for k, _, _, sr, er in chain.passes]
+    first = chain.passes[0]
+    out = _snakes(passes, first[4] < first[3], line_c, edge, pattern, step, spot, clear)
+    return out[0] if len(out) == 1 else None
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / max(float(np.linalg.norm(v)), 1e-12)
+
+
+def _doubles_back(travel: np.ndarray, then: np.ndarray) -> bool:
+    """Whether a move along ``then`` after one along ``travel`` (plan) turns by more than
+    three quarters of a half turn: a cusp of the waypoint curve."""
+    return float(_unit(travel) @ _unit(then)) < -0.7
+
+
+def _cap(p: np.ndarray, travel: np.ndarray, toward: np.ndarray, width: float,
+         clear) -> np.ndarray | None:
+    """A half circle (plan points, from ``p`` on, ends included) beyond ``p`` on the side of
+    ``travel``, ``width`` across, turning toward ``toward`` (else the other side) so that the
+    move leaves it along −``travel``; None where neither side is clear (``clear``)."""
+    t = _unit(travel)
+    left = np.array([-t[1], t[0]])
+    side = 1.0 if float(left @ toward) >= 0.0 else -1.0
+    phi = np.linspace(0.0, np.pi, 9)[:, None]
+    for s in (side, -side):
+        centre = p + 0.5 * width * s * left
+        pts = centre - 0.5 * width * s * left * np.cos(phi) + 0.5 * width * t * np.sin(phi)
+        if clear(pts):
+            return pts
+    return None
+
+
+def _wrap(angle: float) -> float:
+    """``angle`` [rad] in (−π, π]."""
+    return float(angle - 2.0 * math.pi * math.ceil((angle - math.pi) / (2.0 * math.pi)))
+
+
+def _join_length(built: dict) -> float:
+    """Plan length [m] of a program's joins (the stages that touch a join point)."""
+    join = built["kind"] == _JOIN
+    stage = join[1:] | join[:-1]
+    step = np.hypot(np.diff(built["uu"]), np.diff(built["cc"]))
+    return float(step[stage].sum())
+
+
+def _unwound(chains: list[_Chain], greedy: dict, assemble, mirror, join_poly) -> dict:
+    """The program of several snakes whose heading winds least (``path_heading``): the greedy
+    order (``_order_chains``) where its winding is within ``_WINDING_BUDGET_RAD``; else, of
+    the orders of the snakes and the ways each is run (entered at any of its four corners:
+    forward, backwards, and both with every pass the other way, ``mirror``), the one within
+    the budget with the shortest joins, or failing that the one that winds least.
+
+    A snake's U-turns alternate (half a turn one way, then back), so its heading stays within
+    half a turn, on the side it steps to; a join adds the turns it makes. A program stays
+    within about half a turn where it never moves against the way its snakes step; a join
+    that must (to a cell below a finished one) costs what it turns beyond. The search
+    (``_winding_orders``) estimates the winding on the plan polylines, joins included; the
+    best few programs are then built and measured on their waypoint curves."""
+    if _winding(greedy) <= _WINDING_BUDGET_RAD:
+        return greedy
+    best, best_key = greedy, (True, _winding(greedy))
+    for program in _winding_orders(chains, assemble, mirror, join_poly):
+        built = assemble(program)
+        span = _winding(built)
+        key = (False, _join_length(built)) if span <= _WINDING_BUDGET_RAD else (True, span)
+        if key < best_key:
+            best, best_key = built, key
+    return best
+
+
+def _winding(built: dict) -> float:
+    heading = path_heading(built["path"])
+    return float(heading.max() - heading.min())
+
+
+def _headings(pts: np.ndarray) -> np.ndarray:
+    """Unwrapped plan headings [rad] of the segments of a polyline (M, 2), repeated points
+    dropped."""
+    seg = np.diff(pts, axis=0)
+    seg = seg[np.hypot(seg[:, 0], seg[:, 1]) > 1e-9]
+    return np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+
+
+def _winding_orders(chains: list[_Chain], assemble, mirror, join_poly, beam: int = 100,
+                    keep: int = 6) -> list[list[_Chain]]:
+    """Programs of the ``chains`` (each run any of its ways, in any order): the ``keep`` that
+    wind least and the ``keep`` with the shortest joins of those within the budget, by the
+    plan estimate: the heading of the program's plan polyline, each corner turned the
+    shorter way (``join_poly``: a join's plan polyline). Beam search of width ``beam``."""
+    options = []  # per chain, per way: (run, entry, exit, entry heading, exit heading,
+    travel = {}  # lowest and highest heading relative to the entry); travel at entry, exit
+    for c, chain in enumerate(chains):
+        ways, ends = [], []
+        mirrored = mirror(chain)
+        runs = [chain, chain.reversed()]
+        runs += [] if mirrored is None else [mirrored, mirrored.reversed()]
+        for run in runs:
+            built = assemble([run])
+            pts = np.column_stack([built["uu"], built["cc"]])
+            h = _headings(pts)
+            ways.append((run, pts[0], pts[-1], float(h[0]), float(h[-1]),
+                         float(h.min() - h[0]), float(h.max() - h[0])))
+            ends.append((_unit(pts[1] - pts[0]), _unit(pts[-1] - pts[-2])))
+        options.append(ways)
+        for w, t in enumerate(ends):
+            travel[(c, w)] = t
+    # partial programs: (span, join length, ways so far, heading now, lowest, highest,
+    # heading now as the plan angle, exit point)
+    partial = []
+    for i, ways in enumerate(options):
+        for w, (_, _, out, h0, h1, lo, hi) in enumerate(ways):
+            partial.append((hi - lo, 0.0, ((i, w),), h1 - h0, lo, hi, h1, out))
+    for _ in range(len(chains) - 1):
+        grown = []
+        for _, length, order, now, lo, hi, raw, here in partial:
+            used = {i for i, _ in order}
+            for i, ways in enumerate(options):
+                if i in used:
+                    continue
+                for w, (_, entry, out, h0, h1, clo, chi) in enumerate(ways):
+                    poly = join_poly(here, travel[order[-1]][1], entry, travel[(i, w)][0])
+                    steps = np.hypot(*np.diff(poly, axis=0).T)
+                    turns = np.diff(np.concatenate([[raw], _headings(poly), [h0]]))
+                    heading = now + np.cumsum([_wrap(t) for t in turns])
+                    a = min(lo, float(heading.min()), heading[-1] + clo)
+                    b = max(hi, float(heading.max()), heading[-1] + chi)
+                    grown.append((b - a, length + float(steps.sum()), order + ((i, w),),
+                                  heading[-1] + h1 - h0, a, b, h1, out))
+        grown.sort(key=lambda g: (g[0], g[1]))
+        partial = grown[:beam]
+    within = sorted((p for p in partial if p[0] <= _WINDING_BUDGET_RAD), key=lambda p: p[1])
+    picked, seen = [], set()
+    for p in partial[:keep] + within[:keep]:
+        if p[2] not in seen:
+            seen.add(p[2])
+            picked.append([options[i][w][0] for i, w in p[2]])
+    return picked
 
 
 def _order_chains(chains: list[_Chain], line_c) -> list[_Chain]:
