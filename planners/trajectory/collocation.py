@@ -128,7 +128,7 @@ _JIT_MIN_GRID = 200  # without the cache, automatic jit pays for its compile tim
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 MIDPOINT_TORQUE_MODES = ("on-violation", "always")
 _MIDPOINT_TORQUE_SLACK = 1e-6  # relative excess of a midpoint torque that triggers the re-solve
-_ACCELERATION_SAMPLES = (1 / 6, 1 / 3, 2 / 3, 5 / 6)  # q̈ rows between knots (τ / h)
+ACCELERATION_SAMPLES = (1 / 6, 1 / 3, 2 / 3, 5 / 6)  # q̈ rows between knots (τ / h)
 _SPEED_BAND = 0.005  # half-width of the speed band between knots, relative to v_d
 _SPEED_BAND_SAMPLES = (1 / 6, 1 / 3, 1 / 2, 2 / 3, 5 / 6)  # where the band is imposed (τ / h)
 _SPEED_BAND_CHECK = 0.01  # dense |speed / v_d − 1| of an interval that adds band rows to it
@@ -534,6 +534,25 @@ class IpoptProgressCallback(ca.Callback):
         return [0]
 
 
+def acceleration_between_knots(acceleration_limits: np.ndarray
+                               ) -> tuple[ca.SX, ca.SX, np.ndarray]:
+    """Eq. 12's q̈ inside an interval, the quadratic through q̈_k, q̈_{k+½}, q̈_{k+1}, at
+    τ = f h for f in ``ACCELERATION_SAMPLES``: (the local variables [q̈_k, q̈_{k+½}, q̈_{k+1}]
+    (3 nq,), the rows (4 nq,), their bound ±q̈_max [rad/s²] (4 nq, 1)); with the knots and the
+    midpoint bounded too, |q̈| ≤ (1 + 1/24) q̈_max on the whole interval. Both planners' time
+    stages use it."""
+    n = len(acceleration_limits)
+    loc = ca.SX.sym("l", 3 * n)
+    a_k, a_m, a_k1 = loc[:n], loc[n:2 * n], loc[2 * n:]
+    rows = []
+    for f in ACCELERATION_SAMPLES:  # Lagrange weights of the three nodes at τ = f h
+        w_k, w_m, w_k1 = 2 * (f - 0.5) * (f - 1), -4 * f * (f - 1), 2 * f * (f - 0.5)
+        rows.append(w_k * a_k + w_m * a_m + w_k1 * a_k1)
+    limit = np.tile(np.asarray(acceleration_limits, dtype=float),
+                    len(ACCELERATION_SAMPLES))[:, None]
+    return loc, ca.vertcat(*rows), limit
+
+
 def _carried_warm_start(initial: OptimalTrajectory | None,
                         layout: _Layout) -> SolverWarmStart | None:
     """``initial``'s warm start where it has one for this layout (the same variables and
@@ -812,16 +831,10 @@ def _build_nlp(dyn: CasadiDynamics, robot: RobotModel, layout: _Layout, waypoint
     # samples d apart exceeds 1 by at most c d²/4, c ≤ 2 / (D² − d²/4) its curvature, D ≥ 7/12
     # the distance from its vertex to the far end of the interval.
     if between_knots:
-        loc = ca.SX.sym("l", 3 * n)
-        a_k, a_m, a_k1 = loc[:n], loc[n:2 * n], loc[2 * n:]
-        rows = []
-        for f in _ACCELERATION_SAMPLES:  # Lagrange weights of the three nodes at τ = f h
-            w_k, w_m, w_k1 = 2 * (f - 0.5) * (f - 1), -4 * f * (f - 1), 2 * f * (f - 0.5)
-            rows.append(w_k * a_k + w_m * a_m + w_k1 * a_k1)
-        limit = np.tile(robot.acceleration_limits, len(_ACCELERATION_SAMPLES))[:, None]
+        loc, rows, limit = acceleration_between_knots(robot.acceleration_limits)
         var = np.vstack([idx_grid[2 * n:, :-1], idx_mid[2 * n:], idx_grid[2 * n:, 1:]])
         blocks.append(_block("acceleration bound between knots (eq. 12 at h/6 ... 5h/6)",
-                             "acceleration_between_knots", [loc, par0], ca.vertcat(*rows),
+                             "acceleration_between_knots", [loc, par0], rows,
                              var, no_par, -limit, limit))
 
     # Variable bounds: limits, waypoints (eq. 8), rest at both ends (eq. 4), Δt_p.

@@ -27,11 +27,11 @@ import casadi as ca
 import numpy as np
 
 from planners.trajectory import hermite_simpson_cubic
+from planners.trajectory.collocation import acceleration_between_knots
 from planners.trajectory.dynamics import CasadiDynamics
 from planners.trajectory.nlp_blocks import ConstraintBlock
 from planners.trajectory.path_parameter.layout import DT_REF_S
 
-_ACCELERATION_SAMPLES = (1 / 6, 1 / 3, 2 / 3, 5 / 6)  # ramp q̈ rows between knots (τ / h)
 _VELOCITY_SAMPLES = (0.0, 0.25, 0.5, 0.75)  # interior |q'| rows in each interval (τ / h)
 _TUBE_SAMPLES = (0.25, 0.75)  # ramp tube rows between a grid point and the midpoint (τ / h)
 # the speed at interval midpoints within ±SPEED_BAND of v_d (an equality there would be
@@ -295,18 +295,12 @@ def _ramp_acceleration_block(layout, acceleration_limits: np.ndarray) -> Constra
     """q̈ between the ramp knots: the quadratic through q̈_k, q̈_{k+½}, q̈_{k+1} (eq. 12) at
     τ = h/6, h/3, 2h/3, 5h/6 within ±q̈_max (with the knots: |q̈| ≤ (1 + 1/24) q̈_max)."""
     n = layout.n_joints
-    loc = ca.SX.sym("l", 3 * n)
-    a_k, a_m, a_k1 = loc[:n], loc[n:2 * n], loc[2 * n:]
-    rows = []
-    for f in _ACCELERATION_SAMPLES:  # Lagrange weights of the three nodes at τ = f h
-        w_k, w_m, w_k1 = 2 * (f - 0.5) * (f - 1), -4 * f * (f - 1), 2 * f * (f - 0.5)
-        rows.append(w_k * a_k + w_m * a_m + w_k1 * a_k1)
-    limit = np.tile(acceleration_limits, len(_ACCELERATION_SAMPLES))[:, None]
+    loc, rows, limit = acceleration_between_knots(acceleration_limits)
     grid, mid = layout.ramp_grid, layout.ramp_mid
     var = np.hstack([np.vstack([grid[r][2 * n:, :-1], mid[r][2 * n:], grid[r][2 * n:, 1:]])
                      for r in range(2)])
     return make_block("ramp acceleration between knots (eq. 12 at h/6 ... 5h/6)",
-                      "pp_ramp_accel_between", [loc, ca.SX.sym("par", 0)], ca.vertcat(*rows),
+                      "pp_ramp_accel_between", [loc, ca.SX.sym("par", 0)], rows,
                       var, np.zeros((0, 1)), -limit, limit)
 
 
