@@ -54,12 +54,10 @@ class FinishSettings:
             raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         if not isinstance(self.raster, RasterPattern):
             raise ValueError(f"raster must be a RasterPattern, got {self.raster!r}")
-        for name in ("weave_count", "intervals_per_stage", "workers"):
+        for name, least in (("weave_count", 2), ("intervals_per_stage", 1), ("workers", 1)):
             value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or value < (2 if name == "weave_count"
-                                                                     else 1):
-                raise ValueError(f"{name} must be an int >= "
-                                 f"{2 if name == 'weave_count' else 1}, got {value!r}")
+            if not isinstance(value, (int, np.integer)) or value < least:
+                raise ValueError(f"{name} must be an int >= {least}, got {value!r}")
         if not 0.0 < self.torque_fraction <= 1.0:
             raise ValueError(f"torque_fraction must be in (0, 1], got {self.torque_fraction}")
 
@@ -81,8 +79,8 @@ class FinishResult:
     rollout: dict[str, np.ndarray]  # per env step: time_s, pad_tip_world_m, in_contact, ...
     removal: Any  # surface_finish_env.removal.RemovalMap
     removal_model: Any  # surface_finish_env.removal.RemovalModel
+    planned_task: Any  # surface_finish_env.planned_task.PlannedTaskData: the run's task
     summary: dict[str, Any]  # flat keys: summary.json
-    env_dt_s: float = field(default=float("nan"))
 
 
 def finish_part(robot: RobotModel, workpiece: Workpiece,
@@ -115,8 +113,8 @@ def finish_part(robot: RobotModel, workpiece: Workpiece,
         f"{trajectory.stats.iterations} iterations, {plan_wall:.1f} s")
     say("[3/4] reference controller in the env ...")
     t_run = time.perf_counter()
-    rollout, env, metrics = _rollout(robot, workpiece, trajectory, q, on_pass,
-                                     settings.torque_fraction)
+    task_data = _planned_task_data(robot, trajectory, q, settings.torque_fraction)
+    rollout, env, metrics = _rollout(robot, task_data.task(workpiece=workpiece), q, on_pass)
     run_wall = time.perf_counter() - t_run
     say("[4/4] removal map ...")
     removal, model, removal_figures = _removal(env, workpiece, rollout, settings)
@@ -132,8 +130,8 @@ def finish_part(robot: RobotModel, workpiece: Workpiece,
         "workpiece": workpiece.name, "robot": robot.name,
     }
     return FinishResult(robot, workpiece, settings, q, on_pass, int(n_passes), step_over,
-                        trajectory, solver, n_pieces, rollout, removal, model, summary,
-                        float(env.dt))
+                        trajectory, solver, n_pieces, rollout, removal, model, task_data,
+                        summary)
 
 
 def _program(robot: RobotModel, workpiece: Workpiece, settings: FinishSettings):
@@ -191,14 +189,12 @@ def _planned_task_data(robot: RobotModel, trajectory: OptimalTrajectory, q: np.n
                            trajectory.max_path_deviation_m, False)
 
 
-def _rollout(robot: RobotModel, workpiece: Workpiece, trajectory: OptimalTrajectory,
-             q: np.ndarray, on_pass: np.ndarray, torque_fraction: float):
+def _rollout(robot: RobotModel, task: Any, q: np.ndarray, on_pass: np.ndarray):
     """The reference controller on the plan's task: per-step records, the env, and the
     tracking metrics on the passes (in contact, the ramping end stages excluded)."""
     from baselines.policies import reference_policy
     from surface_finish_env.env import SurfaceFinishEnv
 
-    task = _planned_task_data(robot, trajectory, q, torque_fraction).task(workpiece=workpiece)
     env = SurfaceFinishEnv(robot=robot.name, task=task)
     policy = reference_policy(env)
     obs, info = env.reset(seed=0)
@@ -286,7 +282,7 @@ def write_finish_outputs(result: FinishResult, folder: str | Path) -> None:
     out = Path(folder)
     robot, traj, q = result.robot, result.trajectory, result.waypoints_q
     write_npy(out / "waypoints.npy", q)
-    _write_plan(out, robot, traj, q, result.settings.torque_fraction)
+    _write_plan(out, result)
     write_robot_program(out, traj, robot.name, result.workpiece.name)
     write_npz(out / "rollout.npz", **{k: v for k, v in result.rollout.items()
                                       if k != "path_error_m"})
@@ -303,24 +299,18 @@ def write_finish_outputs(result: FinishResult, folder: str | Path) -> None:
     write_json(out / "summary.json", result.summary)
 
 
-def _write_plan(out: Path, robot: RobotModel, traj: OptimalTrajectory, q: np.ndarray,
-                torque_fraction: float) -> None:
-    """plan.npz: ``surface-finish plan``'s keys and ``PlannedTaskData``'s (the env's task)."""
+def _write_plan(out: Path, result: FinishResult) -> None:
+    """plan.npz: ``surface-finish plan``'s keys and ``PlannedTaskData``'s (the env's task),
+    and plan.json."""
     from baselines.files import write_json, write_npz
+    from baselines.robot_program import plan_file_arrays
 
-    data = _planned_task_data(robot, traj, q, torque_fraction)
-    path = traj.cartesian_path(robot)
-    path_points = path.position(path.position_spline.x)  # as `plan`: equal arc-length samples
-    dense = traj.sample(traj.dense_times(10))
+    robot, traj, data = result.robot, result.trajectory, result.planned_task
+    torque_fraction = result.settings.torque_fraction
     write_npz(
-        out / "plan.npz", t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
-        qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, q_mid=traj.q_mid, qd_mid=traj.qd_mid,
-        qdd_mid=traj.qdd_mid, waypoint_index=traj.waypoint_index,
-        speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
-        qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points,
-        robot=robot.name, speed_mps=traj.speed_mps,
+        out / "plan.npz", **plan_file_arrays(traj, traj.cartesian_path(robot), robot.name),
         trajectory_points_world=data.trajectory_points_world,
-        trajectory_axes_world=data.trajectory_axes_world, waypoints_q=q,
+        trajectory_axes_world=data.trajectory_axes_world, waypoints_q=result.waypoints_q,
         duration_s=traj.duration_s, torque_fraction=torque_fraction,
         max_path_deviation_m=traj.max_path_deviation_m,
         curvature_bounded=data.curvature_bounded)

@@ -16,11 +16,12 @@ import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
-from planners.trajectory import TrajectorySample, hermite_simpson_sample
+from planners.cartesian_path import ArcLengthPath
+from planners.trajectory import OptimalTrajectory, TrajectorySample, hermite_simpson_sample
 
 CSV_HEADER = "time_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad"
 """The joint program's CSV header (one row per control period)."""
@@ -44,6 +45,24 @@ current z axis (the task frame is fixed in the base between calls)."""
 FORCE_MODE_SPEED_LIMIT_MPS = 0.01
 """``force_mode``'s speed limit along the compliant (tool z) axis [m/s]: a touch-down at a few
 mm/s, as the reference controller's landing law lands."""
+
+
+def plan_file_arrays(trajectory: OptimalTrajectory, path: ArcLengthPath, robot: str,
+                     dense_per_interval: int = 10) -> dict[str, Any]:
+    """What a plan file holds (``surface-finish plan``'s ``--out``, ``finish``'s ``plan.npz``):
+    the grid and midpoint arrays (``PLAN_KEYS`` among them, which ``PlanFileTrajectory.load``
+    reads back), dense eq. 12 samples at ``dense_per_interval`` per grid interval, the
+    Cartesian ``path``'s equal arc-length points [m, world], the robot and v_d [m/s]."""
+    dense = trajectory.sample(trajectory.dense_times(dense_per_interval))
+    return dict(
+        t_grid=trajectory.t_grid, q_grid=trajectory.q_grid, qd_grid=trajectory.qd_grid,
+        qdd_grid=trajectory.qdd_grid, tau_grid=trajectory.tau_grid, q_mid=trajectory.q_mid,
+        qd_mid=trajectory.qd_mid, qdd_mid=trajectory.qdd_mid,
+        waypoint_index=trajectory.waypoint_index,
+        speed_constrained=trajectory.speed_constrained, t_dense=dense.t, q_dense=dense.q,
+        qd_dense=dense.qd, qdd_dense=dense.qdd,
+        path_points=path.position(path.position_spline.x), robot=robot,
+        speed_mps=trajectory.speed_mps)
 
 
 class SampledTrajectory(Protocol):

@@ -85,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from baselines.files import OutputPathError, check_output_path, write_json, write_npz
+    from baselines.robot_program import plan_file_arrays
     from planners.errors import PlanningError
     from planners.robot import load_robot
     from planners.trajectory.collocation import nlp_variable_count, plan_time_optimal
@@ -125,11 +126,6 @@ def run(args: argparse.Namespace) -> int:
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
         return fail("plan", exc)
-    except KeyboardInterrupt:
-        print("surface-finish plan: interrupted, nothing written", file=sys.stderr)
-        return 130
-    dense = traj.sample(traj.dense_times(args.dense_per_interval))
-    path_points = path.position(path.position_spline.x)  # the equal arc-length samples
     summary = {
         "success": traj.stats.success,
         "solver_status": traj.stats.status,
@@ -154,13 +150,8 @@ def run(args: argparse.Namespace) -> int:
         "path_length_m": path.length_m,
     }
     try:
-        write_npz(
-            args.out, t_grid=traj.t_grid, q_grid=traj.q_grid, qd_grid=traj.qd_grid,
-            qdd_grid=traj.qdd_grid, tau_grid=traj.tau_grid, q_mid=traj.q_mid,
-            qd_mid=traj.qd_mid, qdd_mid=traj.qdd_mid, waypoint_index=traj.waypoint_index,
-            speed_constrained=traj.speed_constrained, t_dense=dense.t, q_dense=dense.q,
-            qd_dense=dense.qd, qdd_dense=dense.qdd, path_points=path_points,
-            robot=args.robot, speed_mps=traj.speed_mps)
+        write_npz(args.out, **plan_file_arrays(traj, path, args.robot,
+                                                args.dense_per_interval))
         if args.json is not None:
             write_json(args.json, summary)
     except OutputPathError as exc:
