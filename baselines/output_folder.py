@@ -19,7 +19,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from baselines.files import OutputPathError, check_writable_folder
+from baselines.files import OutputPathError, check_output_dir, check_writable_folder
 
 OUTPUT_MARKER = ".surface-finish-output"
 """File that marks a folder as made by a surface-finish command (its text: the command)."""
@@ -29,13 +29,10 @@ def check_output_folder(path: str | Path, command: str, overwrite: bool = False)
     """``path`` as a ``Path`` if ``command`` may fill it (module docstring); else an
     ``OutputPathError`` naming why: a file in the way, a missing or unwritable parent
     folder, or a non-empty folder the command did not make (without ``overwrite``)."""
-    target = Path(path)
-    if target.exists() and not target.is_dir():
-        raise OutputPathError(f"--out {target} exists and is not a folder")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputPathError(f"--out {target}: folder {parent} does not exist")
-    check_writable_folder(parent, what=f"--out {target}")  # a real write (root, /proc)
+    target = check_output_dir(path, what="--out")
+    if target.is_dir():  # the staged folder is made, and renamed, beside it
+        parent = target.parent if str(target.parent) else Path(".")
+        check_writable_folder(parent, what=f"--out {target}")
     if target.is_dir() and any(target.iterdir()) and not overwrite \
             and not _made_by(target, command):
         raise OutputPathError(
