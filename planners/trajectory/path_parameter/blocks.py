@@ -95,10 +95,17 @@ def _point_rows(dyn: CasadiDynamics, q, qs, qss, tube_par, kappa_sq, inv_v2, cur
 
 def interior_blocks(dyn: CasadiDynamics, layout, tube_par: tuple[np.ndarray, np.ndarray],
                     kappa_sq: np.ndarray, acceleration_limits: np.ndarray,
-                    velocity_limits: np.ndarray, v_ref: float) -> list[ConstraintBlock]:
+                    velocity_limits: np.ndarray, v_ref: float,
+                    free: tuple[np.ndarray, np.ndarray] | None = None) -> list[ConstraintBlock]:
     """The interior's blocks, in τ = s / ``v_ref`` [s] (knot variables q, q_τ = q' v_ref,
     q_ττ = q'' v_ref²: the units of q̇ and q̈). ``tube_par``: (16, K) at knots, (16, K-1) at
-    midpoints; ``kappa_sq``: (K-1,) κ_max² per interval [1/m²] (inf: no curvature rows)."""
+    midpoints; ``kappa_sq``: (K-1,) κ_max² per interval [1/m²] (inf: no curvature rows).
+    ``free``: the indices of the knots (K,) and knot intervals (K-1,) that get rows (the
+    others belong to a held part of the path, whose variables are bounded to their values);
+    ``None``: all."""
+    if free is None:
+        free = (np.arange(layout.n_knots), np.arange(layout.n_knots - 1))
+    knot_free, interval_free = free
     n = layout.n_joints
     curvature = bool(np.all(np.isfinite(kappa_sq)))
     kap = np.where(np.isfinite(kappa_sq), kappa_sq, 1.0)
@@ -113,7 +120,8 @@ def interior_blocks(dyn: CasadiDynamics, layout, tube_par: tuple[np.ndarray, np.
     knot_kappa[1:-1] = np.minimum(kap[:-1], kap[1:])
     knots = np.vstack([layout.knot_q, layout.knot_qs, layout.knot_qss])
     blocks = [make_block("interior speed, tube, curvature at knots", "pp_knot", [z, par],
-                         ca.vertcat(*rows), knots, np.vstack([tube_par[0], knot_kappa, inv_v2]),
+                         ca.vertcat(*rows), knots[:, knot_free],
+                         np.vstack([tube_par[0], knot_kappa, inv_v2])[:, knot_free],
                          low[:, None], high[:, None])]
     loc, par = ca.SX.sym("l", 6 * n), ca.SX.sym("par", TUBE_PARAMS + 3)  # h, tube, κ², 1 / v²
     q0, d0, a0, q1, d1, a1 = ca.vertsplit(loc, list(range(0, 6 * n + 1, n)))
@@ -124,10 +132,12 @@ def interior_blocks(dyn: CasadiDynamics, layout, tube_par: tuple[np.ndarray, np.
     params = np.vstack([h[None, :], tube_par[1], kap[None, :], inv_v2[:, 1:]])
     band = np.r_[(1.0 - SPEED_BAND) ** 2 - 1.0, (1.0 + SPEED_BAND) ** 2 - 1.0]
     blocks.append(make_block("interior speed band, tube, curvature at midpoints", "pp_mid",
-                             [loc, par], ca.vertcat(*rows), var, params,
+                             [loc, par], ca.vertcat(*rows), var[:, interval_free],
+                             params[:, interval_free],
                              np.r_[band[0], low[1:]][:, None],
                              np.r_[band[1], high[1:]][:, None]))
-    return blocks + _interior_limit_blocks(layout, h, acceleration_limits, velocity_limits)
+    return blocks + _interior_limit_blocks(layout, h, acceleration_limits, velocity_limits,
+                                           knot_free, interval_free)
 
 
 def _midpoint(q0, d0, a0, q1, d1, a1, h):
@@ -138,9 +148,11 @@ def _midpoint(q0, d0, a0, q1, d1, a1, h):
 
 
 def _interior_limit_blocks(layout, h: np.ndarray, acceleration_limits: np.ndarray,
-                           velocity_limits: np.ndarray) -> list[ConstraintBlock]:
+                           velocity_limits: np.ndarray, knot_free: np.ndarray,
+                           interval_free: np.ndarray) -> list[ConstraintBlock]:
     """Cubic consistency rows (knot intervals ``h`` in τ [s]), |q_ττ| ≤ q̈_max u² (eq. 10 in
-    s) and |q_τ| ≤ q̇_max u, u = v_ref / v_d."""
+    s) and |q_τ| ≤ q̇_max u, u = v_ref / v_d, on the knots ``knot_free`` and intervals
+    ``interval_free``."""
     n = layout.n_joints
     knots = np.vstack([layout.knot_q, layout.knot_qs, layout.knot_qss])
     loc, par = ca.SX.sym("l", 6 * n), ca.SX.sym("par", 1)
@@ -148,12 +160,12 @@ def _interior_limit_blocks(layout, h: np.ndarray, acceleration_limits: np.ndarra
     h0, h1 = hermite(q0, d0, q1, d1, par[0])[:2]
     blocks = [make_block("interior cubic spline (q'' = Hermite q'' at both ends, x h)",
                          "pp_spline", [loc, par], ca.vertcat(a0 - h0, a1 - h1) * par[0],
-                         np.vstack([knots[:, :-1], knots[:, 1:]]), h[None, :],
-                         0.0, 0.0)]
+                         np.vstack([knots[:, :-1], knots[:, 1:]])[:, interval_free],
+                         h[None, interval_free], 0.0, 0.0)]
     lim, vel = ca.DM(acceleration_limits), ca.DM(velocity_limits)
     loc = ca.SX.sym("l", n + 1)  # q'', w: q'' is linear in s, the knots bound it everywhere
     rows = ca.vertcat(loc[:n] / lim - loc[n] ** 2, -loc[:n] / lim - loc[n] ** 2)
-    var = np.vstack([layout.knot_qss, np.full((1, layout.n_knots), layout.u)])
+    var = np.vstack([layout.knot_qss, np.full((1, layout.n_knots), layout.u)])[:, knot_free]
     blocks.append(make_block("interior |q''| <= qdd_max w^2 (eq. 10 in s)", "pp_accel",
                              [loc, ca.SX.sym("par", 0)], rows, var, np.zeros((0, 1)),
                              -np.inf, 0.0))
@@ -167,7 +179,8 @@ def _interior_limit_blocks(layout, h: np.ndarray, acceleration_limits: np.ndarra
     var = np.vstack([layout.knot_qs[:, :-1], layout.knot_qss[:, :-1], layout.knot_qs[:, 1:],
                      layout.knot_qss[:, 1:], np.full((1, layout.n_knots - 1), layout.u)])
     blocks.append(make_block("interior |q'| <= qd_max w (eq. 10 in s)", "pp_velocity",
-                             [loc, par], ca.vertcat(*rows), var, h[None, :],
+                             [loc, par], ca.vertcat(*rows), var[:, interval_free],
+                             h[None, interval_free],
                              -np.inf, 0.0))
     loc = ca.SX.sym("l", n + 1)
     rows = ca.vertcat(loc[:n] / vel - loc[n], -loc[:n] / vel - loc[n])

@@ -38,6 +38,12 @@ class PathParameterOptions:
             a path: there, ``False``: compile into a temporary folder every time.
         smoothing: weight ε of the convex tie-breaker ε T_0 (R_interior + R_ramps) added
             to T_f (mean squared q̈ / q̈_max; ``planner._smoothing_matrix``); 0: none.
+        free_interior_stages: constant-speed stages next to each ramp that are optimized
+            with it. The rest of the interior keeps the arc-length path of the waypoint
+            spline (constant speed by construction); a stage of it is freed too where that
+            path leaves the tube or the curvature bound, or would limit v_d below what the
+            optimized part reaches (then solved again). ``None``: the whole interior is
+            optimized in one solve.
         verbose: print IPOPT's iteration log.
     """
 
@@ -52,6 +58,7 @@ class PathParameterOptions:
     jit: bool | None = None
     jit_cache: bool | str | Path = True
     smoothing: float = 1e-2
+    free_interior_stages: int | None = 2
     verbose: bool = False
 
     def __post_init__(self) -> None:
@@ -67,6 +74,11 @@ class PathParameterOptions:
                     and 0.0 < value <= high):
                 raise PlanningError(f"PathParameterOptions.{name} must be in (0, {high}], "
                                     f"got {value!r}")
+        free = self.free_interior_stages
+        if free is not None and (isinstance(free, bool) or not isinstance(free, (int, np.integer))
+                                 or free < 1):
+            raise PlanningError(f"PathParameterOptions.free_interior_stages must be an int "
+                                f">= 1 or None, got {free!r}")
         if not (isinstance(self.smoothing, (int, float, np.floating))
                 and np.isfinite(self.smoothing) and self.smoothing >= 0.0):
             raise PlanningError(f"PathParameterOptions.smoothing must be >= 0 and finite, "

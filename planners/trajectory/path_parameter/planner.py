@@ -33,11 +33,12 @@ from scipy.interpolate import CubicSpline
 from planners.cartesian_path import piece_arc_lengths
 from planners.errors import PlanningError
 from planners.robot import ARM_JOINT_NAMES, RobotModel
-from planners.trajectory import OptimalTrajectory, waypoint_curve
+from planners.trajectory import OptimalTrajectory, distance_to_curve, waypoint_curve
 from planners.trajectory.collocation import IpoptProgressCallback, validate_waypoints
 from planners.trajectory.dynamics import CasadiDynamics, build_dynamics
 from planners.trajectory.nlp_blocks import assemble_nlp, compiler_available, default_cache_dir
 from planners.trajectory.path_parameter.blocks import (
+    SPEED_BAND,
     interior_blocks,
     junction_blocks,
     ramp_between_q,
@@ -58,6 +59,7 @@ _GUESS_MARGIN = 0.9  # the guess's v_d: this share of the largest its fixed path
 _U_BOUNDS = (1e-3, 1e3)  # bounds on u = v_ref / v_d
 _CURVATURE_SCALE = 1.0  # ramp curvature rows scaled by max(guess speed, this × v0)
 _TUBE_MARGIN = 0.995  # the tube rows hold this share of the tolerance (between them it bulges)
+_FIXED_SAMPLES = 8  # samples per knot interval of the checks of the held interior path
 _DYNAMICS: dict[int, tuple[RobotModel, CasadiDynamics]] = {}
 
 
@@ -102,27 +104,71 @@ def plan_path_parameter(robot: RobotModel, waypoints_q: np.ndarray, *,
         raise PlanningError(f"options must be a PathParameterOptions, got {options!r}")
     problem = _make_problem(robot, waypoints_q, options)
     x0, v0 = _initial_point(problem)
-    blocks = _blocks(problem, x0, v0)
+    n_stages = problem.layout.knot_stage[-1] + 1
+    if options.free_interior_stages is None:
+        free = np.ones(n_stages, dtype=bool)
+    else:
+        free = _window_stages(n_stages, options.free_interior_stages)
+        free |= _fixed_path_failures(problem, x0, v0)
+    solves = [_solve(problem, x0, v0, free, None, t_start, progress)]
+    if not free.all():  # the fixed part must allow the v_d the free part reached
+        speed = v0 / solves[-1].x[problem.layout.u]
+        bound = _fixed_stage_speed_bounds(problem, x0, v0)
+        binding = ~free & (bound < speed)
+        if binding.any():
+            free |= _dilate(binding)
+            solves.append(_solve(problem, solves[-1].x, v0, free, bound, t_start, progress))
+    last = solves[-1]
+    return unpack_trajectory(problem, last.x, v0, last.status,
+                             sum(r.iterations for r in solves), sum(r.solve_s for r in solves),
+                             solves[0].build_s, last.n_constraints, len(solves))
+
+
+@dataclass(frozen=True)
+class _Solve:
+    x: np.ndarray
+    status: str
+    iterations: int
+    solve_s: float
+    build_s: float
+    n_constraints: int
+
+
+def _solve(problem: _Problem, x_start: np.ndarray, v0: float, free: np.ndarray,
+           stage_bounds: np.ndarray | None, t_start: float,
+           progress: Callable[[str], None] | None) -> _Solve:
+    """One IPOPT solve with the interior stages ``free`` (mask) optimized and the others held
+    at ``x_start``; ``stage_bounds``: (stages,) the tool speed [m/s] each held stage allows
+    (bounds u), ``None``: not bounded."""
+    options, layout = problem.options, problem.layout
+    t_build = time.perf_counter()
+    knot_free, interval_free = _free_knots(layout, free)
+    blocks = _blocks(problem, x_start, v0, (knot_free, interval_free))
     cache = options.jit_cache
     cache_dir = default_cache_dir() if cache is True else None if cache is False else cache
     jit = compiler_available() if options.jit is None else options.jit
-    layout = problem.layout
     weights = np.zeros(layout.n_variables)
     weights[layout.u] = problem.stage_lengths_m[1:-1].sum() / v0  # eq. 11: L_int / v_d …
     weights[layout.ramp_dt] = DT_REF_S * options.ramp_intervals  # … + the ramps' n_r Δt_r
     nlp = assemble_nlp(layout.n_variables, weights, blocks, jit, cache_dir)
-    nlp_problem, nlp_options = _with_smoothing(nlp, _smoothing_matrix(problem, x0, v0))
+    nlp_problem, nlp_options = _with_smoothing(nlp, _smoothing_matrix(problem, x_start, v0))
     lbx, ubx = _bounds(problem)
+    held = np.setdiff1d(np.arange(layout.n_knots), knot_free)
+    for idx in (layout.knot_q, layout.knot_qs, layout.knot_qss):
+        lbx[idx[:, held]] = ubx[idx[:, held]] = x_start[idx[:, held]]
+    if stage_bounds is not None and (~free).any():
+        lbx[layout.u] = max(lbx[layout.u], v0 / float(stage_bounds[~free].min()))
     solver_options = {**_ipopt_options(options), **nlp_options}
     reporter = None if progress is None else IpoptProgressCallback(
         layout.n_variables, int(nlp.lbg.size), 1, t_start, progress)
     if reporter is not None:
         solver_options["iteration_callback"] = reporter
     solver = ca.nlpsol("path_parameter", "ipopt", nlp_problem, solver_options)
-    build_s = time.perf_counter() - t_start
+    build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
     with interruptible() as interrupt:
-        sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        sol = solver(x0=np.clip(x_start, lbx, ubx), lbx=lbx, ubx=ubx, lbg=nlp.lbg,
+                     ubg=nlp.ubg)
     solve_s = time.perf_counter() - t_solve
     stats = solver.stats()
     status = str(stats["return_status"])
@@ -131,8 +177,93 @@ def plan_path_parameter(robot: RobotModel, waypoints_q: np.ndarray, *,
     if status not in _SUCCESS:
         raise PlanningError(f"IPOPT failed with status {status} after "
                             f"{int(stats['iter_count'])} iterations")
-    return unpack_trajectory(problem, np.asarray(sol["x"]).ravel(), v0, status,
-                             int(stats["iter_count"]), solve_s, build_s, int(nlp.lbg.size))
+    return _Solve(np.asarray(sol["x"]).ravel(), status, int(stats["iter_count"]), solve_s,
+                  build_s, int(nlp.lbg.size))
+
+
+def _window_stages(n_stages: int, width: int) -> np.ndarray:
+    """(stages,) mask: the ``width`` interior stages at each end (next to the ramps)."""
+    free = np.zeros(n_stages, dtype=bool)
+    free[:width] = free[-width:] = True
+    return free
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """``mask`` with each True stage's neighbours set."""
+    out = mask.copy()
+    out[1:] |= mask[:-1]
+    out[:-1] |= mask[1:]
+    return out
+
+
+def _free_knots(layout: Layout, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Knot indices of the ``free`` stages but the knots they share with a held stage, and
+    the free stages' intervals (they carry rows). A shared knot stays held: its held
+    interval would fix its q' and q'' anyway, and its rows would repeat the spline rows
+    (a rank-deficient Jacobian)."""
+    stage_free = free[layout.knot_stage]
+    knot = np.ones(layout.n_knots, dtype=bool)
+    knot[:-1] &= stage_free
+    knot[1:] &= stage_free
+    return np.flatnonzero(knot), np.flatnonzero(stage_free)
+
+
+def _fixed_path_dense(problem: _Problem, x0: np.ndarray, v0: float,
+                      samples: int = _FIXED_SAMPLES):
+    """The initial interior path (``x0``'s C² knot spline) on ``samples`` points per knot
+    interval: interval index, q' [rad/m], TCP point [m], speed ‖J_v q'‖ [-], curvature [1/m]."""
+    layout, dyn, n = problem.layout, problem.dyn, problem.robot.nq
+    q, qs, qss = x0[layout.knot_q], x0[layout.knot_qs] / v0, x0[layout.knot_qss] / v0**2
+    h = layout.knot_h
+    f = (np.arange(samples) + 0.5) / samples
+    lam = f[None, :] * h[:, None]  # (K-1, m) distance from the interval's left knot [m]
+    a0, a1 = qss[:, :-1, None], qss[:, 1:, None]
+    jerk = (a1 - a0) / h[None, :, None]
+    d = qs[:, :-1, None] + a0 * lam + jerk * lam**2 / 2.0  # q' (q'' linear in s)
+    qq = q[:, :-1, None] + qs[:, :-1, None] * lam + a0 * lam**2 / 2.0 + jerk * lam**3 / 6.0
+    dd = a0 + jerk * lam
+    m = lam.size
+    qq, d, dd = (x.reshape(n, m) for x in (qq, d, dd))
+    p, _, ps = (np.asarray(v) for v in dyn.tcp.map(m)(qq, d))
+    pss = np.asarray(dyn.tcp_acceleration.map(m)(qq, d, dd))
+    speed = np.linalg.norm(ps, axis=0)
+    kappa = np.linalg.norm(np.cross(ps.T, pss.T), axis=1) / speed**3
+    interval = np.repeat(np.arange(h.size), samples)
+    return interval, d, p.T, speed, kappa
+
+
+def _fixed_path_failures(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
+    """(stages,) mask of the interior stages where the initial path breaks a path row of the
+    NLP (tube, speed band, curvature bound): they cannot be held."""
+    interval, _, points, speed, kappa = _fixed_path_dense(problem, x0, v0)
+    stage = problem.layout.knot_stage[interval]
+    opts = problem.options
+    bad = distance_to_curve(problem.curve, points) > _TUBE_MARGIN * opts.path_tolerance_m
+    bad |= np.abs(speed - 1.0) > SPEED_BAND
+    if opts.curvature_bound is not None:
+        flags = np.ones(len(problem.stage_lengths_m), dtype=bool)
+        flags[[0, -1]] = False
+        bad |= kappa > opts.curvature_bound.per_stage(problem.curve, flags)[stage + 1]
+    out = np.zeros(problem.layout.knot_stage[-1] + 1, dtype=bool)
+    out[np.unique(stage[bad])] = True
+    return out
+
+
+def _fixed_stage_speed_bounds(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
+    """(stages,) the largest v_d [m/s] each interior stage allows on the initial path:
+    |q''_j| v_d² ≤ q̈_max,j at its knots (q'' is linear in s) and |q'_j| v_d ≤ q̇_max,j on
+    dense samples."""
+    layout, robot = problem.layout, problem.robot
+    qss = x0[layout.knot_qss] / v0**2
+    stage = layout.knot_stage
+    acc = np.max(np.abs(qss) / robot.acceleration_limits[:, None], axis=0)  # (K,)
+    per_interval = np.maximum(acc[:-1], acc[1:])
+    interval, d, *_ = _fixed_path_dense(problem, x0, v0)
+    vel = np.max(np.abs(d) / robot.velocity_limits[:, None], axis=0)
+    out = np.full(stage[-1] + 1, np.inf)
+    np.minimum.at(out, stage, 1.0 / np.sqrt(np.maximum(per_interval, 1e-300)))
+    np.minimum.at(out, stage[interval], 1.0 / np.maximum(vel, 1e-300))
+    return out
 
 
 def _smoothing_matrix(problem: _Problem, x0: np.ndarray, v0: float) -> sparse.csr_matrix:
@@ -233,8 +364,8 @@ def _initial_point(problem: _Problem) -> tuple[np.ndarray, float]:
     the ramps on it with ``ramp_law``."""
     robot, layout, n = problem.robot, problem.layout, problem.robot.nq
     points = problem.curve(problem.curve.x)
-    guess = arc_length_guess(problem.dyn.tcp, problem.waypoints, points,
-                             problem.stage_lengths_m)
+    guess = _knot_spline_guess(arc_length_guess(problem.dyn.tcp, problem.waypoints, points,
+                                                problem.stage_lengths_m), layout)
     spline, s = guess.spline, layout.knot_s
     acc, vel = robot.acceleration_limits, robot.velocity_limits
     worst = max(np.max(np.abs(spline(s, 2)) / acc), 1e-12)  # |q''| v² ≤ q̈_max
@@ -261,6 +392,17 @@ def _initial_point(problem: _Problem) -> tuple[np.ndarray, float]:
     return x0, v0
 
 
+def _knot_spline_guess(guess: ArcLengthGuess, layout: Layout) -> ArcLengthGuess:
+    """``guess`` re-interpolated by a C² cubic spline whose knots are the interior's knots
+    (and as many per ramp stage): on the interior its q, q', q'' satisfy the NLP's spline
+    rows (a stage held at the guess is a valid part of the interior spline), and the ramps
+    end on the interior's q' and q''."""
+    ws, m = guess.waypoint_s, layout.knot_h.size // max(layout.knot_stage[-1] + 1, 1)
+    s = np.concatenate([np.linspace(ws[0], ws[1], m + 1)[:-1], layout.knot_s,
+                        np.linspace(ws[-2], ws[-1], m + 1)[1:]])
+    return ArcLengthGuess(CubicSpline(s, guess.spline(s)), ws)
+
+
 def _ramp_states(guess: ArcLengthGuess, lengths: np.ndarray, ramp: int, tau: np.ndarray,
                  speed: float) -> np.ndarray:
     """(3n, len(tau)) q, q̇, q̈ of ramp ``ramp`` on the guess path at normalised times ``tau``
@@ -275,8 +417,10 @@ def _ramp_states(guess: ArcLengthGuess, lengths: np.ndarray, ramp: int, tau: np.
     return np.vstack([q.T, qd.T, qdd.T])
 
 
-def _blocks(problem: _Problem, x0: np.ndarray, v0: float) -> list:
-    """All constraint blocks, tube foot points from the TCP positions of ``x0``."""
+def _blocks(problem: _Problem, x0: np.ndarray, v0: float,
+            free: tuple[np.ndarray, np.ndarray]) -> list:
+    """All constraint blocks, tube foot points from the TCP positions of ``x0``; the
+    interior's on the knots and intervals ``free`` (``interior_blocks``)."""
     layout, dyn, robot, curve = problem.layout, problem.dyn, problem.robot, problem.curve
     n, opts = robot.nq, problem.options
     q_knot = x0[layout.knot_q]
@@ -303,7 +447,7 @@ def _blocks(problem: _Problem, x0: np.ndarray, v0: float) -> list:
              else np.full(last + 1, np.inf))
     return (interior_blocks(dyn, layout, (tube_knot, tube_mid),
                             kappa[layout.knot_stage + 1] ** 2, robot.acceleration_limits,
-                            robot.velocity_limits, v0)
+                            robot.velocity_limits, v0, free)
             + ramp_blocks(dyn, layout, tube_ramp, tube_between, (kappa[0], kappa[-1]),
                           problem.tau_max, robot.effort_limits, robot.acceleration_limits, v0,
                           np.maximum(ramp_speed, _CURVATURE_SCALE * v0))

@@ -14,7 +14,8 @@ _CURVATURE_MIN_SPEED = 0.05  # curvature skips samples slower than this share of
 
 
 def unpack_trajectory(problem, x: np.ndarray, v_ref: float, status: str, iterations: int,
-                      solve_s: float, build_s: float, n_constraints: int) -> OptimalTrajectory:
+                      solve_s: float, build_s: float, n_constraints: int,
+                      solves: int = 1) -> OptimalTrajectory:
     """``problem`` (the planner's ``_Problem``) and its solution ``x`` (``v_ref`` [m/s] the
     unit speed of τ): the ramps' grids in time and the interior knots at
     t = t_1 + (s − s_1) / v_d, q̇ = q_τ / u, q̈ = q_ττ / u² (u = v_ref / v_d)."""
@@ -53,7 +54,7 @@ def unpack_trajectory(problem, x: np.ndarray, v_ref: float, status: str, iterati
     speed = np.linalg.norm(np.asarray(dyn.tcp.map(t_grid.size)(z_grid[:, :n].T,
                                                                z_grid[:, n:2 * n].T)[2]), axis=0)
     stats = SolverStats(status, True, iterations, solve_s, build_s, layout.n_variables,
-                        n_constraints, 1)
+                        n_constraints, solves)
     traj = OptimalTrajectory(
         speed_mps=1.0 / w, stage_dt_s=stage_dt, intervals_per_stage=intervals, t_grid=t_grid,
         q_grid=z_grid[:, :n], qd_grid=z_grid[:, n:2 * n], qdd_grid=z_grid[:, 2 * n:],
