@@ -11,7 +11,7 @@ the smooth path) unless ``--no-curvature``.
 
     python benchmarks/bench_path_parameter.py [--sizes 7,44,100,200,400] [--ur5]
         [--skip-collocation] [--collocation-max-waypoints 44] [--repeats 2] [--fixed-ramp]
-        [--json out.json]
+        [--free-interior-stages 3|all] [--json out.json]
 
 Collocation is slow (UR10 44 with the curvature bound: ~73 s on the 2-core machine; 400:
 minutes): ``--skip-collocation`` prints the reference figures measured before instead
@@ -64,7 +64,8 @@ class Row:
     failures: str
 
 
-def run(method: str, robot_name: str, count: int, repeats: int, curvature: bool) -> Row:
+def run(method: str, robot_name: str, count: int, repeats: int, curvature: bool,
+        free_stages: int | None = PathParameterOptions.free_interior_stages) -> Row:
     """Plan ``count`` weave waypoints with ``method`` (best wall of ``repeats`` after one
     untimed warm-up run) and check the result densely."""
     robot = load_robot(robot_name)
@@ -73,8 +74,8 @@ def run(method: str, robot_name: str, count: int, repeats: int, curvature: bool)
 
     def plan():
         if method == "path-parameter":
-            return plan_path_parameter(robot, waypoints,
-                                       options=PathParameterOptions(curvature_bound=bound))
+            return plan_path_parameter(robot, waypoints, options=PathParameterOptions(
+                curvature_bound=bound, free_interior_stages=free_stages))
         return plan_time_optimal(robot, waypoints, curvature_bound=bound)
 
     walls = []
@@ -147,8 +148,13 @@ def main() -> None:
     parser.add_argument("--no-curvature", action="store_true", help="no curvature bound")
     parser.add_argument("--fixed-ramp", action="store_true",
                         help="also the v_d a fixed ramp path allows (TOPP-RA)")
+    parser.add_argument("--free-interior-stages", default=str(
+        PathParameterOptions.free_interior_stages),
+        help="PathParameterOptions.free_interior_stages (an int, or 'all': the whole "
+             "interior optimized); default %(default)s")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
+    free_stages = None if args.free_interior_stages == "all" else int(args.free_interior_stages)
     curvature = not args.no_curvature
     cases = [("ur10", int(c)) for c in args.sizes.split(",")] + ([("ur5", 7)] if args.ur5
                                                                   else [])
@@ -160,7 +166,8 @@ def main() -> None:
         if not args.skip_collocation and count <= args.collocation_max_waypoints:
             methods.append("collocation")
         for method in methods:
-            rows.append(r := run(method, robot_name, count, args.repeats, curvature))
+            rows.append(r := run(method, robot_name, count, args.repeats, curvature,
+                                 free_stages))
             print_row(r)
         if args.fixed_ramp:
             v_in, v_out = fixed_ramp_speeds(robot_name, count)

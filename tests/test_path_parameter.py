@@ -7,7 +7,11 @@ ramps, exactly on the interior where q'' is linear in s); tool-speed spread on t
 constant-speed stages within 2 %; torque within its bound; TCP within the 1 mm tube; the
 waypoints to 1e-9 rad (they are fixed variables). v_d within 1 % of collocation's: both solve
 the same problem (the ramps' Hermite–Simpson grids are collocation's; the interior spline has
-fewer degrees of freedom than collocation's, and the ramp speed is held monotone here).
+fewer degrees of freedom than collocation's, and the ramp speed is held monotone here). With
+part of the interior held on the waypoint spline's arc-length path, v_d within 1 % of the
+whole interior optimized: holding is a restriction of the same problem (its global optimum
+can only be lower; IPOPT finds local optima of both), and it matters only where the held
+stages would set v_d (they are then freed).
 """
 
 from __future__ import annotations
@@ -67,7 +71,8 @@ def test_ur5_constant_speed_on_the_interior_grid(ur5_case):
 @pytest.mark.parametrize("options", [
     dict(intervals_per_stage=0), dict(ramp_intervals=2.5), dict(torque_fraction=1.5),
     dict(path_tolerance_m=-1.0), dict(curvature_bound="yes"), dict(dt_bounds_s=(0.2, 0.1)),
-    dict(smoothing=np.nan), dict(jit="no")])
+    dict(smoothing=np.nan), dict(jit="no"), dict(free_interior_stages=0),
+    dict(free_interior_stages=True)])
 def test_bad_options_are_named(options):
     name = next(iter(options))
     with pytest.raises(PlanningError, match=name):
@@ -96,3 +101,25 @@ def test_ur10_blade_44_dense_checks_and_speed():
     assert checks.failures() == [], checks
     assert traj.speed_mps >= (1.0 - SPEED_MARGIN) * UR10_COLLOCATION_SPEED_MPS
     assert checks.max_curvature_per_m <= 12.4  # the smooth path (collocation's: 12.0)
+
+
+@pytest.fixture(scope="module")
+def ur10_held_and_whole():
+    robot = load_robot("ur10")
+    waypoints = weave_waypoints(robot, 16, default_workpiece("ur10")).q  # 13 interior stages
+    held = plan_path_parameter(robot, waypoints,
+                               options=PathParameterOptions(free_interior_stages=3))
+    whole = plan_path_parameter(robot, waypoints,
+                                options=PathParameterOptions(free_interior_stages=None))
+    return robot, waypoints, held, whole
+
+
+def test_held_interior_dense_checks_pass(ur10_held_and_whole):
+    robot, waypoints, held, _ = ur10_held_and_whole
+    checks = dense_checks(robot, held, waypoints)
+    assert checks.failures() == [], checks
+
+
+def test_held_interior_speed_matches_the_whole_interior(ur10_held_and_whole):
+    _, _, held, whole = ur10_held_and_whole
+    assert held.speed_mps == pytest.approx(whole.speed_mps, rel=SPEED_MARGIN)

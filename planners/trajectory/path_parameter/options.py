@@ -39,11 +39,12 @@ class PathParameterOptions:
         smoothing: weight ε of the convex tie-breaker ε T_0 (R_interior + R_ramps) added
             to T_f (mean squared q̈ / q̈_max; ``planner._smoothing_matrix``); 0: none.
         free_interior_stages: constant-speed stages next to each ramp that are optimized
-            with it. The rest of the interior keeps the arc-length path of the waypoint
+            with it. The rest of the interior is held on the arc-length path of the waypoint
             spline (constant speed by construction); a stage of it is freed too where that
             path leaves the tube or the curvature bound, or would limit v_d below what the
-            optimized part reaches (then solved again). ``None``: the whole interior is
-            optimized in one solve.
+            optimized part reaches (then solved again). Programs with at most
+            ``planner._HOLD_MIN_RATIO`` times this many interior stages, and ``None``: the
+            whole interior is optimized.
         verbose: print IPOPT's iteration log.
     """
 
@@ -58,7 +59,7 @@ class PathParameterOptions:
     jit: bool | None = None
     jit_cache: bool | str | Path = True
     smoothing: float = 1e-2
-    free_interior_stages: int | None = 2
+    free_interior_stages: int | None = 3
     verbose: bool = False
 
     def __post_init__(self) -> None:

@@ -14,8 +14,17 @@ q_ττ = q'' v_ref², u = v_ref / v_d, so q̇ = q_τ / u, q̈ = q_ττ / u². Th
 keep the time-domain Hermite–Simpson stages of ``plan_time_optimal`` (with a monotone tool
 speed), joined to the interior at waypoints 1 and N−1 by q̇ u = q_τ, q̈ u² = q_ττ.
 Objective (eq. 11): T_f = (L_interior / v_ref) u + Σ_ramps n_r Δt_r, plus a small convex
-tie-breaker (``PathParameterOptions.smoothing``). One IPOPT solve (MUMPS) with the exact
-derivatives of ``planners.trajectory.nlp_blocks``.
+tie-breaker (``PathParameterOptions.smoothing``). IPOPT (MUMPS) with the exact derivatives
+of ``planners.trajectory.nlp_blocks``.
+
+The ramps set v_d, not the interior: on a long program only ``free_interior_stages`` stages
+next to each ramp are optimized with it, and the rest of the interior is held on the
+arc-length path of the waypoint spline (the initial guess, a C² spline on the knots whose
+TCP runs at constant speed by construction): its variables are bounded to their values and
+carry no rows, so the NLP's size does not grow with the program. A held stage is freed
+where that path breaks a path row (tube, speed band, curvature bound) before the solve, or
+where its q̇/q̈ limits would not allow the v_d the free part reached (then solved again, with
+u bounded by what the still-held stages allow).
 """
 
 from __future__ import annotations
@@ -59,7 +68,11 @@ _GUESS_MARGIN = 0.9  # the guess's v_d: this share of the largest its fixed path
 _U_BOUNDS = (1e-3, 1e3)  # bounds on u = v_ref / v_d
 _CURVATURE_SCALE = 1.0  # ramp curvature rows scaled by max(guess speed, this × v0)
 _TUBE_MARGIN = 0.995  # the tube rows hold this share of the tolerance (between them it bulges)
-_FIXED_SAMPLES = 8  # samples per knot interval of the checks of the held interior path
+_HELD_SAMPLES = 8  # samples per knot interval of the checks of the held interior path
+# the interior is held only where it has more than this many times ``free_interior_stages``
+# stages: on a short program the interior itself sets v_d, the held part binds and a second
+# solve follows, and one solve of the whole interior took fewer iterations
+_HOLD_MIN_RATIO = 4
 _DYNAMICS: dict[int, tuple[RobotModel, CasadiDynamics]] = {}
 
 
@@ -103,17 +116,19 @@ def plan_path_parameter(robot: RobotModel, waypoints_q: np.ndarray, *,
     if not isinstance(options, PathParameterOptions):
         raise PlanningError(f"options must be a PathParameterOptions, got {options!r}")
     problem = _make_problem(robot, waypoints_q, options)
-    x0, v0 = _initial_point(problem)
     n_stages = problem.layout.knot_stage[-1] + 1
-    if options.free_interior_stages is None:
+    width = options.free_interior_stages
+    hold = width is not None and n_stages > _HOLD_MIN_RATIO * width
+    x0, v0 = _initial_point(problem, hold)
+    if not hold:
         free = np.ones(n_stages, dtype=bool)
     else:
-        free = _window_stages(n_stages, options.free_interior_stages)
-        free |= _fixed_path_failures(problem, x0, v0)
+        free = _window_stages(n_stages, width)
+        free |= _held_path_failures(problem, x0, v0)
     solves = [_solve(problem, x0, v0, free, None, t_start, progress)]
-    if not free.all():  # the fixed part must allow the v_d the free part reached
+    if not free.all():  # the held stages must allow the v_d the free part reached
         speed = v0 / solves[-1].x[problem.layout.u]
-        bound = _fixed_stage_speed_bounds(problem, x0, v0)
+        bound = _held_stage_speed_bounds(problem, x0, v0)
         binding = ~free & (bound < speed)
         if binding.any():
             free |= _dilate(binding)
@@ -208,8 +223,8 @@ def _free_knots(layout: Layout, free: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return np.flatnonzero(knot), np.flatnonzero(stage_free)
 
 
-def _fixed_path_dense(problem: _Problem, x0: np.ndarray, v0: float,
-                      samples: int = _FIXED_SAMPLES):
+def _held_path_samples(problem: _Problem, x0: np.ndarray, v0: float,
+                      samples: int = _HELD_SAMPLES):
     """The initial interior path (``x0``'s C² knot spline) on ``samples`` points per knot
     interval: interval index, q' [rad/m], TCP point [m], speed ‖J_v q'‖ [-], curvature [1/m]."""
     layout, dyn, n = problem.layout, problem.dyn, problem.robot.nq
@@ -232,10 +247,10 @@ def _fixed_path_dense(problem: _Problem, x0: np.ndarray, v0: float,
     return interval, d, p.T, speed, kappa
 
 
-def _fixed_path_failures(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
+def _held_path_failures(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
     """(stages,) mask of the interior stages where the initial path breaks a path row of the
     NLP (tube, speed band, curvature bound): they cannot be held."""
-    interval, _, points, speed, kappa = _fixed_path_dense(problem, x0, v0)
+    interval, _, points, speed, kappa = _held_path_samples(problem, x0, v0)
     stage = problem.layout.knot_stage[interval]
     opts = problem.options
     bad = distance_to_curve(problem.curve, points) > _TUBE_MARGIN * opts.path_tolerance_m
@@ -249,7 +264,7 @@ def _fixed_path_failures(problem: _Problem, x0: np.ndarray, v0: float) -> np.nda
     return out
 
 
-def _fixed_stage_speed_bounds(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
+def _held_stage_speed_bounds(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
     """(stages,) the largest v_d [m/s] each interior stage allows on the initial path:
     |q''_j| v_d² ≤ q̈_max,j at its knots (q'' is linear in s) and |q'_j| v_d ≤ q̇_max,j on
     dense samples."""
@@ -258,7 +273,7 @@ def _fixed_stage_speed_bounds(problem: _Problem, x0: np.ndarray, v0: float) -> n
     stage = layout.knot_stage
     acc = np.max(np.abs(qss) / robot.acceleration_limits[:, None], axis=0)  # (K,)
     per_interval = np.maximum(acc[:-1], acc[1:])
-    interval, d, *_ = _fixed_path_dense(problem, x0, v0)
+    interval, d, *_ = _held_path_samples(problem, x0, v0)
     vel = np.max(np.abs(d) / robot.velocity_limits[:, None], axis=0)
     out = np.full(stage[-1] + 1, np.inf)
     np.minimum.at(out, stage, 1.0 / np.sqrt(np.maximum(per_interval, 1e-300)))
@@ -358,14 +373,17 @@ def _make_problem(robot: RobotModel, waypoints_q: np.ndarray,
     return _Problem(robot, dyn, waypoints, curve, layout, lengths, tau_max, options)
 
 
-def _initial_point(problem: _Problem) -> tuple[np.ndarray, float]:
+def _initial_point(problem: _Problem, knot_spline: bool) -> tuple[np.ndarray, float]:
     """x0 and its v_d [m/s]: the arc-length joint path of the waypoint spline
-    (``arc_length_guess``) at the largest v_d its q̈ and q̇ limits allow (× ``_GUESS_MARGIN``),
-    the ramps on it with ``ramp_law``."""
+    (``arc_length_guess``; ``knot_spline``: re-interpolated on the knots,
+    ``_knot_spline_guess``, as a held part of the interior needs) at the largest v_d its q̈
+    and q̇ limits allow (× ``_GUESS_MARGIN``), the ramps on it with ``ramp_law``."""
     robot, layout, n = problem.robot, problem.layout, problem.robot.nq
     points = problem.curve(problem.curve.x)
-    guess = _knot_spline_guess(arc_length_guess(problem.dyn.tcp, problem.waypoints, points,
-                                                problem.stage_lengths_m), layout)
+    guess = arc_length_guess(problem.dyn.tcp, problem.waypoints, points,
+                             problem.stage_lengths_m)
+    if knot_spline:
+        guess = _knot_spline_guess(guess, layout)
     spline, s = guess.spline, layout.knot_s
     acc, vel = robot.acceleration_limits, robot.velocity_limits
     worst = max(np.max(np.abs(spline(s, 2)) / acc), 1e-12)  # |q''| v² ≤ q̈_max
