@@ -29,6 +29,7 @@ def waypoints_file(tmp_path_factory):
 def test_plan_writes_npz_and_summary(waypoints_file, tmp_path):
     out, summary = tmp_path / "out.npz", tmp_path / "summary.json"
     rc = main(["plan", "--robot", "ur5", "--waypoints", str(waypoints_file),
+               "--method", "collocation", "--curvature-bound", "off",
                "--intervals-per-stage", "4", "--torque-fraction", "0.6", "--out", str(out),
                "--json", str(summary)])
     assert rc == 0
@@ -128,7 +129,8 @@ def test_plan_keeps_the_old_file_when_the_write_is_cut_short(waypoints_file, tmp
               "resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048)); "
               "from baselines.cli import main; sys.exit(main(sys.argv[1:]))")
     result = subprocess.run([sys.executable, "-c", script, "plan", "--robot", "ur5",
-                             "--waypoints", str(waypoints_file), "--intervals-per-stage", "4",
+                             "--waypoints", str(waypoints_file), "--method", "collocation",
+                             "--curvature-bound", "off", "--intervals-per-stage", "4",
                              "--out", str(out), "--no-jit-cache"],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 2
@@ -138,12 +140,14 @@ def test_plan_keeps_the_old_file_when_the_write_is_cut_short(waypoints_file, tmp
 
 
 def test_plan_defaults_are_the_planners():
-    """The CLI's defaults (and the values its --help quotes) are ``plan_time_optimal``'s."""
+    """The CLI's defaults (and the values its --help quotes) are ``plan_time_optimal``'s and,
+    where both planners take them, ``PathParameterOptions``'."""
     import argparse
     import inspect
 
     from baselines.cli import build_parser
     from planners.trajectory.collocation import plan_time_optimal
+    from planners.trajectory.path_parameter import PathParameterOptions
 
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
@@ -155,6 +159,12 @@ def test_plan_defaults_are_the_planners():
         action = next(a for a in plan._actions if a.dest == option)
         assert action.default == signature[parameter].default, option
         assert f"default {action.default}" in action.help, option
+        if option != "intervals_per_stage":  # collocation's n_p only
+            assert action.default == getattr(PathParameterOptions, parameter), option
+    method = next(a for a in plan._actions if a.dest == "method")
+    bound = next(a for a in plan._actions if a.dest == "curvature_bound")
+    assert method.default == "path-parameter" and bound.default == "on"
+    assert PathParameterOptions().curvature_bound is not None  # "on" is the planner's own
 
 
 def test_plan_prints_its_size_first_and_stops_cleanly_on_ctrl_c(waypoints_file, tmp_path,
@@ -170,7 +180,7 @@ def test_plan_prints_its_size_first_and_stops_cleanly_on_ctrl_c(waypoints_file, 
     monkeypatch.setattr(optimization, "plan_time_optimal", interrupted)
     out = tmp_path / "o.npz"
     assert main(["plan", "--robot", "ur5", "--waypoints", str(waypoints_file),
-                 "--out", str(out)]) == 130
+                 "--method", "collocation", "--out", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err and not out.exists()
 
 

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from baselines.cli.common import fail, positive_int, unit_fraction
 
-METHODS = ("collocation", "path-parameter")
-"""``--method``: the planners of the same problem."""
+METHODS = ("path-parameter", "collocation")
+"""``--method``: the planners of the same problem (the first is the default)."""
 
 
 def add_parser(subparsers) -> None:
@@ -26,17 +26,22 @@ def add_parser(subparsers) -> None:
         description=__doc__)
     parser.add_argument("--robot", choices=("ur10", "ur5"), default="ur10")
     parser.add_argument("--method", choices=METHODS, default=METHODS[0],
-                        help="collocation (default): the paper's multi-stage Hermite-Simpson "
-                             "problem (plan_time_optimal); path-parameter: the same problem "
-                             "with the constant-speed stages in the tool's arc length and the "
-                             "path curvature bounded (plan_path_parameter, docs/"
-                             "path_parameter.md; converges on tens of waypoints, not hundreds)")
+                        help="path-parameter (default): the constant-speed stages in the "
+                             "tool's arc length, the interior held on the waypoint spline "
+                             "away from the ramps on long programs (plan_path_parameter, "
+                             "docs/path_parameter.md); collocation: the paper's multi-stage "
+                             "Hermite-Simpson problem (plan_time_optimal), the reference")
+    parser.add_argument("--curvature-bound", choices=("on", "off"), default="on",
+                        help="on (default): the TCP path's curvature bounded (CurvatureBound: "
+                             "the smooth path); off: eq. 7 and the tube only (a path with "
+                             "corners; programs of ~100 waypoints and more plan only so)")
     parser.add_argument("--waypoints", type=Path, required=True,
                         help="joint waypoints, .npy of shape (N+1, 6) [rad]")
     parser.add_argument("--torque-fraction", type=unit_fraction, default=0.7,
                         help="usable share of the URDF effort limits (default 0.7)")
     parser.add_argument("--intervals-per-stage", type=positive_int, default=10,
-                        help="collocation intervals per stage n_p (default 10)")
+                        help="collocation intervals per stage n_p, --method collocation "
+                             "(default 10)")
     parser.add_argument("--path-tolerance", type=_tolerance, default=1e-3,
                         help="max TCP distance from the waypoint curve [m] (default 0.001; "
                              "'none' disables)")
@@ -60,17 +65,31 @@ def add_parser(subparsers) -> None:
 
 def _plan_path_parameter(args: argparse.Namespace, robot, waypoints, progress):
     """``plan_path_parameter`` with the options the command line sets (the rest its
-    defaults: its own intervals per stage, the curvature bound on)."""
+    defaults, its own knots per stage among them)."""
     from planners.errors import PlanningError
     from planners.trajectory.path_parameter import PathParameterOptions, plan_path_parameter
 
     if args.path_tolerance is None or args.end_stages != "ramp":
         raise PlanningError("--method path-parameter needs a --path-tolerance and the ramp end "
-                            "stages")
+                            "stages (or --method collocation)")
     options = PathParameterOptions(torque_fraction=args.torque_fraction,
                                    path_tolerance_m=args.path_tolerance,
+                                   curvature_bound=_curvature_bound(args),
                                    jit_cache=not args.no_jit_cache, verbose=args.verbose)
-    return plan_path_parameter(robot, waypoints, options=options, progress=progress)
+    try:
+        return plan_path_parameter(robot, waypoints, options=options, progress=progress)
+    except PlanningError as exc:
+        if options.curvature_bound is None or "IPOPT failed" not in str(exc):
+            raise
+        raise PlanningError(f"{exc} (with the curvature bound; long programs plan with "
+                            "--curvature-bound off, docs/path_parameter.md)") from exc
+
+
+def _curvature_bound(args: argparse.Namespace):
+    """``CurvatureBound()`` for ``--curvature-bound on``, else ``None``."""
+    from planners.trajectory.collocation import CurvatureBound
+
+    return CurvatureBound() if args.curvature_bound == "on" else None
 
 
 def _print_progress(line: str) -> None:
@@ -122,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
                 robot, waypoints, intervals_per_stage=args.intervals_per_stage,
                 torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
                 ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
-                jit_cache=not args.no_jit_cache, verbose=args.verbose, progress=progress)
+                curvature_bound=_curvature_bound(args), jit_cache=not args.no_jit_cache,
+                verbose=args.verbose, progress=progress)
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
         return fail("plan", exc)
@@ -145,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
         "path_tolerance_m": args.path_tolerance,
         "end_stages": args.end_stages,
         "method": args.method,
+        "curvature_bound": args.curvature_bound,
         "robot": args.robot,
         "n_waypoints": int(traj.waypoint_index.size),
         "path_length_m": path.length_m,

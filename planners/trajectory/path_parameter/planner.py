@@ -67,7 +67,7 @@ _SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on a stage's curve piece (extrapo
 _GUESS_MARGIN = 0.9  # the guess's v_d: this share of the largest its fixed path allows
 _U_BOUNDS = (1e-3, 1e3)  # bounds on u = v_ref / v_d
 _CURVATURE_SCALE = 1.0  # ramp curvature rows scaled by max(guess speed, this × v0)
-_TUBE_MARGIN = 0.995  # the tube rows hold this share of the tolerance (between them it bulges)
+_TUBE_MARGIN = 0.985  # the tube rows hold this share of the tolerance (between them it bulges)
 _HELD_SAMPLES = 8  # samples per knot interval of the checks of the held interior path
 # the interior is held only where it has more than this many times ``free_interior_stages``
 # stages: on a short program the interior itself sets v_d, the held part binds and a second
