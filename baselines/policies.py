@@ -1,4 +1,4 @@
-"""The paper's controller (and the naive baseline) as policies with SB3's predict protocol.
+"""The paper's controller (and the naive controller) as policies with SB3's predict protocol.
 
 ``policy.predict(obs, state, episode_start, deterministic) -> (action, state)``, as
 ``stable_baselines3.common.evaluation.evaluate_policy`` expects. The controllers are stateful

@@ -1,4 +1,4 @@
-"""The reference controller and the naive baseline on every scenario (issue targets).
+"""The reference controller and the naive controller on every scenario (issue targets).
 
     python benchmarks/bench_controller.py [--episodes 5] [--json results.json]
 

@@ -8,7 +8,7 @@ For each robot's blade weave, three planner settings: the unbounded problem (sta
 the plan shipped before), the stage length of eq. 7 alone, and eq. 7 with the default
 ``CurvatureBound`` (the shipped plans: ``planned_task.shipped_planner_options``). Each plan's
 path is Algorithm 1 on its dense samples at its v_d (``task="planned"``); the reference
-controller and the naive baseline follow it for one nominal episode. Curvature |P̄''| / v_d² of
+controller and the naive controller follow it for one nominal episode. Curvature |P̄''| / v_d² of
 the path [1/m] over its whole length; the waypoint curve's is printed for scale.
 """
 

@@ -140,7 +140,7 @@ def test_integrator_frozen_out_of_contact_and_outside_band():
 
 def test_free_space_force_loop_hits_at_k_fp_f_d():
     """Out of contact eq. 33 moves at k_fp f_d: from 10 mm it lands at that speed (the naive
-    baseline's landing)."""
+    controller's landing)."""
     g = ControllerGains()
     loop = make_loop()
     assert loop.update(0.0, False, DT) == pytest.approx(g.k_fp * F_D)

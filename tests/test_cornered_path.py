@@ -1,5 +1,5 @@
 """The reference controller degrades gracefully where the path turns faster than the tool can
-(issue #14): at least as good as the naive baseline on path and speed error, within 10 % of it
+(issue #14): at least as good as the naive controller on path and speed error, within 10 % of it
 on force RMSE (MuJoCo env, nominal scenario, one episode each).
 
 Before the fix the paper's law lost on every such path. It samples P̄'' once per 8 ms period (a
@@ -7,7 +7,7 @@ corner of a few mm aliases into a turn rate tens of times the path's), it moves 
 tool Y axis (a lagging heading takes the tool off the path), its stiff attitude loop shakes the
 pressed tool at every corner, and it slows the whole motion down when the wrist cannot keep the
 heading. On the optimizer's dense path planned without the curvature bound (corners of 5 mm
-radius at the waypoints; the plan shipped before): force RMSE 3.75 N against the baseline's
+radius at the waypoints; the plan shipped before): force RMSE 3.75 N against the naive controller's
 0.76 N, speed error 48 % against 5.5 %; on the 25° zigzag: speed error 83 % against
 9 %, path RMSE 2.8 mm against 1.1 mm; on the 45° zigzag it did not complete.
 
@@ -33,7 +33,7 @@ from surface_finish_env.scenarios import make_scenario_env
 from surface_finish_env.task import FinishingTask
 
 SPEED = 0.26  # [m/s], the planned blade task's v_d
-FORCE_RATIO = 1.10  # reference force RMSE <= this x the baseline's
+FORCE_RATIO = 1.10  # reference force RMSE <= this x the naive controller's
 
 
 def zigzag_task(turn_deg: float, vertices: int = 8, segment_m: float = 0.03,

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     print_metrics(result.metrics, title="[3/3] reference (converging path + impedance)")
     keys = ("completion_rate", "force_rmse_N", "path_rmse_m", "speed_rmse_rel",
             "tool_axis_error_rad", "removal_uniformity_cov")
-    print("  naive baseline: " + ", ".join(f"{k} {naive.metrics[k]:.4g}" for k in keys))
+    print("  naive controller: " + ", ".join(f"{k} {naive.metrics[k]:.4g}" for k in keys))
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "metrics.json",
                {"reference": result.metrics, "naive": naive.metrics, "speed_mps": data.speed_mps,

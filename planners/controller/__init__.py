@@ -1,7 +1,7 @@
 """The paper's path-following + force controller (Wen & Pagilla 2021, §5-6), MuJoCo-free.
 
 ``PathFollowingController`` (converging path, orientation PID, impedance force control, tool
-axis hold, landing law) and the comparison baseline ``NaiveController`` share one interface:
+axis hold, landing law) and the naive controller ``NaiveController`` share one interface:
 ``reset(q)`` and ``command(q, normal_force_N, in_contact, dt) -> ControlCommand``.
 """
 

@@ -1,4 +1,4 @@
-"""What the paper's controller and the naive baseline share: set-up, input checks, the force
+"""What the paper's controller and the naive controller share: set-up, input checks, the force
 loop, the travel gate, the reset on the path and the lift-off at the path end."""
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from planners.controller.converging_path import PROJECTION_WINDOW_M
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Every gain of ``PathFollowingController`` (and the force loop shared with the baseline).
+    """Every gain of ``PathFollowingController`` (and the force loop shared with the naive controller).
 
     Defaults: UR10, 125 Hz joint-velocity control, servo lag 5-9 ms, pad 4000 N/m, f_d = 10 N,
     tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.25 m/s, the
@@ -22,7 +22,7 @@ class ControllerGains:
     # lateral distance to the path decays like exp(β_s t). The tool moves along the converging
     # path's secant ahead (``travel_twist``), not along its own Y axis, so this decay no longer
     # waits for the orientation loop. A faster decay tracks the path closer but costs force
-    # accuracy on the UR5's waypoint curve, where -8 keeps it below the naive baseline's
+    # accuracy on the UR5's waypoint curve, where -8 keeps it below the naive controller's
     # (measured: docs/paper.md, "Figures behind the controller's defaults").
     beta_s: float = -8.0  # [1/s], < 0
     # Travel direction (converging_path.travel_chord, beyond the paper): the secant of P̄ over

@@ -1,4 +1,4 @@
-"""The comparison baseline: proportional tracking of the nearest path point, same force loop.
+"""The naive controller: proportional tracking of the nearest path point, same force loop.
 
 No converging path, no orientation feedforward, no landing law:
 
