@@ -6,8 +6,8 @@ Nominal command: the start pose is solved to 1e-13 by IK, so the feedback terms 
 the exact inverse reproduces the twist to rounding; the expected angular velocity is a central
 difference (h = 1e-5 s) of the desired frame, accurate to ~1e-9 rad/s (tolerance 1e-8).
 Closed-loop bounds are the task's: lateral path error RMSE <= 0.5 mm, speed within 1 %, force
-RMSE <= 1 N after settling, landing from 10 mm at <= 5 mm/s and >= 3x gentler than the naive controller
-with no force above 2 f_d.
+RMSE <= 1 N after settling, landing from 10 mm at <= 5 mm/s and >= 3x gentler than the naive
+controller with no force above 2 f_d.
 """
 
 from __future__ import annotations

@@ -163,8 +163,9 @@ def test_plan_defaults_are_the_planners():
             assert action.default == getattr(PathParameterOptions, parameter), option
     method = next(a for a in plan._actions if a.dest == "method")
     bound = next(a for a in plan._actions if a.dest == "curvature_bound")
-    assert method.default == "path-parameter" and bound.default == "on"
-    assert PathParameterOptions().curvature_bound is not None  # "on" is the planner's own
+    assert method.default == "collocation" and bound.default is None  # the method's own
+    assert signature["curvature_bound"].default is None  # "off for collocation"
+    assert PathParameterOptions().curvature_bound is not None  # "on for path-parameter"
 
 
 def test_plan_prints_its_size_first_and_stops_cleanly_on_ctrl_c(waypoints_file, tmp_path,

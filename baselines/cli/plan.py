@@ -16,7 +16,7 @@ from pathlib import Path
 
 from baselines.cli.common import fail, positive_int, unit_fraction
 
-METHODS = ("path-parameter", "collocation")
+METHODS = ("collocation", "path-parameter")
 """``--method``: the planners of the same problem (the first is the default)."""
 
 
@@ -26,15 +26,16 @@ def add_parser(subparsers) -> None:
         description=__doc__)
     parser.add_argument("--robot", choices=("ur10", "ur5"), default="ur10")
     parser.add_argument("--method", choices=METHODS, default=METHODS[0],
-                        help="path-parameter (default): the constant-speed stages in the "
-                             "tool's arc length, the interior held on the waypoint spline "
-                             "away from the ramps on long programs (plan_path_parameter, "
-                             "docs/path_parameter.md); collocation: the paper's multi-stage "
-                             "Hermite-Simpson problem (plan_time_optimal), the reference")
-    parser.add_argument("--curvature-bound", choices=("on", "off"), default="on",
-                        help="on (default): the TCP path's curvature bounded (CurvatureBound: "
-                             "the smooth path); off: eq. 7 and the tube only (a path with "
-                             "corners; programs of ~100 waypoints and more plan only so)")
+                        help="collocation (default): the paper's multi-stage Hermite-Simpson "
+                             "problem (plan_time_optimal), the reference; path-parameter: the "
+                             "constant-speed stages in the tool's arc length, the interior "
+                             "held on the waypoint spline away from the ramps on long "
+                             "programs (plan_path_parameter, docs/path_parameter.md)")
+    parser.add_argument("--curvature-bound", choices=("on", "off"), default=None,
+                        help="on: the TCP path's curvature bounded (CurvatureBound: the smooth "
+                             "path); off: eq. 7 and the tube only (a path with corners). "
+                             "Default: the method's own, off for collocation, on for "
+                             "path-parameter (which plans ~100 waypoints and more only off)")
     parser.add_argument("--waypoints", type=Path, required=True,
                         help="joint waypoints, .npy of shape (N+1, 6) [rad]")
     parser.add_argument("--torque-fraction", type=unit_fraction, default=0.7,
@@ -74,8 +75,8 @@ def _plan_path_parameter(args: argparse.Namespace, robot, waypoints, progress):
                             "stages (or --method collocation)")
     options = PathParameterOptions(torque_fraction=args.torque_fraction,
                                    path_tolerance_m=args.path_tolerance,
-                                   curvature_bound=_curvature_bound(args),
-                                   jit_cache=not args.no_jit_cache, verbose=args.verbose)
+                                   jit_cache=not args.no_jit_cache, verbose=args.verbose,
+                                   **_curvature_bound(args))
     try:
         return plan_path_parameter(robot, waypoints, options=options, progress=progress)
     except PlanningError as exc:
@@ -85,11 +86,14 @@ def _plan_path_parameter(args: argparse.Namespace, robot, waypoints, progress):
                             "--curvature-bound off, docs/path_parameter.md)") from exc
 
 
-def _curvature_bound(args: argparse.Namespace):
-    """``CurvatureBound()`` for ``--curvature-bound on``, else ``None``."""
+def _curvature_bound(args: argparse.Namespace) -> dict:
+    """``curvature_bound=`` as ``--curvature-bound`` says (``CurvatureBound()`` or ``None``);
+    not given: nothing, so that the method's own default holds."""
     from planners.trajectory.collocation import CurvatureBound
 
-    return CurvatureBound() if args.curvature_bound == "on" else None
+    if args.curvature_bound is None:
+        return {}
+    return {"curvature_bound": CurvatureBound() if args.curvature_bound == "on" else None}
 
 
 def _print_progress(line: str) -> None:
@@ -141,8 +145,8 @@ def run(args: argparse.Namespace) -> int:
                 robot, waypoints, intervals_per_stage=args.intervals_per_stage,
                 torque_fraction=args.torque_fraction, path_tolerance_m=args.path_tolerance,
                 ramp_end_stages=args.end_stages == "ramp", midpoint_torque=args.midpoint_torque,
-                curvature_bound=_curvature_bound(args), jit_cache=not args.no_jit_cache,
-                verbose=args.verbose, progress=progress)
+                jit_cache=not args.no_jit_cache, verbose=args.verbose, progress=progress,
+                **_curvature_bound(args))
         path = traj.cartesian_path(robot)
     except PlanningError as exc:
         return fail("plan", exc)
@@ -165,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         "path_tolerance_m": args.path_tolerance,
         "end_stages": args.end_stages,
         "method": args.method,
-        "curvature_bound": args.curvature_bound,
+        "curvature_bound": args.curvature_bound or "the method's default",
         "robot": args.robot,
         "n_waypoints": int(traj.waypoint_index.size),
         "path_length_m": path.length_m,

@@ -10,7 +10,8 @@ from planners.controller.converging_path import PROJECTION_WINDOW_M
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Every gain of ``PathFollowingController`` (and the force loop shared with the naive controller).
+    """Every gain of ``PathFollowingController`` (and of the force loop it shares with the
+    naive controller).
 
     Defaults: UR10, 125 Hz joint-velocity control, servo lag 5-9 ms, pad 4000 N/m, f_d = 10 N,
     tuned on the UR10 blade task at the speed its planner gives it (v_d ≈ 0.25 m/s, the
