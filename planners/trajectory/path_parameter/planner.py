@@ -134,18 +134,21 @@ def plan_path_parameter(robot: RobotModel, waypoints_q: np.ndarray, *,
             free |= _dilate(binding)
             solves.append(_solve(problem, solves[-1].x, v0, free, bound, t_start, progress))
     last = solves[-1]
+    solve_s = sum(r.solve_s for r in solves)
     return unpack_trajectory(problem, last.x, v0, last.status,
-                             sum(r.iterations for r in solves), sum(r.solve_s for r in solves),
-                             solves[0].build_s, last.n_constraints, len(solves))
+                             sum(r.iterations for r in solves), solve_s,
+                             time.perf_counter() - t_start - solve_s, last.n_constraints,
+                             len(solves))
 
 
 @dataclass(frozen=True)
 class _Solve:
+    """One IPOPT solve: its solution, status, iterations, wall time [s] and row count."""
+
     x: np.ndarray
     status: str
     iterations: int
     solve_s: float
-    build_s: float
     n_constraints: int
 
 
@@ -156,7 +159,6 @@ def _solve(problem: _Problem, x_start: np.ndarray, v0: float, free: np.ndarray,
     at ``x_start``; ``stage_bounds``: (stages,) the tool speed [m/s] each held stage allows
     (bounds u), ``None``: not bounded."""
     options, layout = problem.options, problem.layout
-    t_build = time.perf_counter()
     knot_free, interval_free = _free_knots(layout, free)
     blocks = _blocks(problem, x_start, v0, (knot_free, interval_free))
     cache = options.jit_cache
@@ -179,7 +181,6 @@ def _solve(problem: _Problem, x_start: np.ndarray, v0: float, free: np.ndarray,
     if reporter is not None:
         solver_options["iteration_callback"] = reporter
     solver = ca.nlpsol("path_parameter", "ipopt", nlp_problem, solver_options)
-    build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
     with interruptible() as interrupt:
         sol = solver(x0=np.clip(x_start, lbx, ubx), lbx=lbx, ubx=ubx, lbg=nlp.lbg,
@@ -193,7 +194,7 @@ def _solve(problem: _Problem, x_start: np.ndarray, v0: float, free: np.ndarray,
         raise PlanningError(f"IPOPT failed with status {status} after "
                             f"{int(stats['iter_count'])} iterations")
     return _Solve(np.asarray(sol["x"]).ravel(), status, int(stats["iter_count"]), solve_s,
-                  build_s, int(nlp.lbg.size))
+                  int(nlp.lbg.size))
 
 
 def _window_stages(n_stages: int, width: int) -> np.ndarray:
