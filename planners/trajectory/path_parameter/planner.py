@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 from scipy import sparse
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from planners.cartesian_path import piece_arc_lengths
 from planners.errors import PlanningError
@@ -224,37 +224,31 @@ def _free_knots(layout: Layout, free: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return np.flatnonzero(knot), np.flatnonzero(stage_free)
 
 
-def _held_path_samples(problem: _Problem, x0: np.ndarray, v0: float,
-                      samples: int = _HELD_SAMPLES):
-    """The initial interior path (``x0``'s C² knot spline) on ``samples`` points per knot
-    interval: interval index, q' [rad/m], TCP point [m], speed ‖J_v q'‖ [-], curvature [1/m]."""
-    layout, dyn, n = problem.layout, problem.dyn, problem.robot.nq
-    q, qs, qss = x0[layout.knot_q], x0[layout.knot_qs] / v0, x0[layout.knot_qss] / v0**2
+def _held_path(problem: _Problem, x0: np.ndarray, v0: float,
+               samples: int = _HELD_SAMPLES) -> tuple[np.ndarray, CubicHermiteSpline, np.ndarray]:
+    """The initial interior path q(s) (``x0``'s knot spline: cubic Hermite in (q, q'), C² by
+    the spline rows) and ``samples`` points s [m] per knot interval with their interval
+    index."""
+    layout = problem.layout
+    path = CubicHermiteSpline(layout.knot_s, x0[layout.knot_q].T, x0[layout.knot_qs].T / v0)
     h = layout.knot_h
-    f = (np.arange(samples) + 0.5) / samples
-    lam = f[None, :] * h[:, None]  # (K-1, m) distance from the interval's left knot [m]
-    a0, a1 = qss[:, :-1, None], qss[:, 1:, None]
-    jerk = (a1 - a0) / h[None, :, None]
-    d = qs[:, :-1, None] + a0 * lam + jerk * lam**2 / 2.0  # q' (q'' linear in s)
-    qq = q[:, :-1, None] + qs[:, :-1, None] * lam + a0 * lam**2 / 2.0 + jerk * lam**3 / 6.0
-    dd = a0 + jerk * lam
-    m = lam.size
-    qq, d, dd = (x.reshape(n, m) for x in (qq, d, dd))
-    p, _, ps = (np.asarray(v) for v in dyn.tcp.map(m)(qq, d))
-    pss = np.asarray(dyn.tcp_acceleration.map(m)(qq, d, dd))
-    speed = np.linalg.norm(ps, axis=0)
-    kappa = np.linalg.norm(np.cross(ps.T, pss.T), axis=1) / speed**3
-    interval = np.repeat(np.arange(h.size), samples)
-    return interval, d, p.T, speed, kappa
+    s = (layout.knot_s[:-1, None] + h[:, None] * (np.arange(samples) + 0.5) / samples).ravel()
+    return np.repeat(np.arange(h.size), samples), path, s
 
 
 def _held_path_failures(problem: _Problem, x0: np.ndarray, v0: float) -> np.ndarray:
     """(stages,) mask of the interior stages where the initial path breaks a path row of the
-    NLP (tube, speed band, curvature bound): they cannot be held."""
-    interval, _, points, speed, kappa = _held_path_samples(problem, x0, v0)
+    NLP (tube, speed band, curvature bound) on dense samples: they cannot be held."""
+    interval, path, s = _held_path(problem, x0, v0)
+    q, d, dd = path(s).T, path(s, 1).T, path(s, 2).T
+    m = s.size
+    points, _, ps = (np.asarray(v) for v in problem.dyn.tcp.map(m)(q, d))
+    pss = np.asarray(problem.dyn.tcp_acceleration.map(m)(q, d, dd))
+    speed = np.linalg.norm(ps, axis=0)  # ‖J_v q'‖, 1 on an arc-length path
+    kappa = np.linalg.norm(np.cross(ps.T, pss.T), axis=1) / speed**3
     stage = problem.layout.knot_stage[interval]
     opts = problem.options
-    bad = distance_to_curve(problem.curve, points) > _TUBE_MARGIN * opts.path_tolerance_m
+    bad = distance_to_curve(problem.curve, points.T) > _TUBE_MARGIN * opts.path_tolerance_m
     bad |= np.abs(speed - 1.0) > SPEED_BAND
     if opts.curvature_bound is not None:
         flags = np.ones(len(problem.stage_lengths_m), dtype=bool)
@@ -274,8 +268,8 @@ def _held_stage_speed_bounds(problem: _Problem, x0: np.ndarray, v0: float) -> np
     stage = layout.knot_stage
     acc = np.max(np.abs(qss) / robot.acceleration_limits[:, None], axis=0)  # (K,)
     per_interval = np.maximum(acc[:-1], acc[1:])
-    interval, d, *_ = _held_path_samples(problem, x0, v0)
-    vel = np.max(np.abs(d) / robot.velocity_limits[:, None], axis=0)
+    interval, path, s = _held_path(problem, x0, v0)
+    vel = np.max(np.abs(path(s, 1)) / robot.velocity_limits, axis=1)
     out = np.full(stage[-1] + 1, np.inf)
     np.minimum.at(out, stage, 1.0 / np.sqrt(np.maximum(per_interval, 1e-300)))
     np.minimum.at(out, stage[interval], 1.0 / np.maximum(vel, 1e-300))
