@@ -257,3 +257,54 @@ def test_a_governed_heading_at_rest_gives_a_finite_command(path, monkeypatch):
     monkeypatch.setattr(HeadingGovernor, "update", lambda self, t, axis, dt: turned)
     command = controller.command(q, 0.0, False, DT)
     assert np.all(np.isfinite(command.joint_velocity))
+
+
+def _polyline_with_arcs(pieces: list[np.ndarray]) -> ArcLengthPath:
+    """A path on ``SURFACE`` through the (x, y) pieces joined end to end, tool axes on the
+    normal."""
+    xy = np.vstack([p[:-1] for p in pieces[:-1]] + [pieces[-1]])
+    z = np.array([SURFACE.height(a, b) for a, b in xy])
+    axes = -np.array([SURFACE.normal_up(a, b) for a, b in xy])
+    return ArcLengthPath.from_points(np.column_stack([xy, z]), SPEED, tool_axes_world=axes)
+
+
+def test_a_heading_behind_by_more_than_half_a_turn_turns_the_way_the_path_does():
+    """A 3 mm U-turn to the left and, 10 mm later, a 3 mm quarter turn on to the left: at v_d
+    the path turns three quarters of a turn in a few tenths of a second, far faster than the
+    heading governor's limit, so the tool's heading falls behind by more than half a turn. It
+    catches up the way the path turned, and the tool's heading about the (near vertical) tool
+    axis stays within the range of the path's own heading; the shorter way round would leave
+    it a whole turn off the path's winding at the end, which the programs placed the wrist for
+    (``run_wrist_angles``; the cut-out sheet in docs/regions.md). Tolerance: the lag of the
+    attitude loop (k_p) behind a reference turning at the governor's limit without the
+    feedforward, which only shortens it."""
+    r, ds, x0 = 0.003, 0.0005, SURFACE.x0  # [m]
+
+    def line(p0, p1):
+        f = np.linspace(0.0, 1.0, int(np.ceil(np.hypot(*np.subtract(p1, p0)) / ds)) + 1)
+        return np.asarray(p0) + f[:, None] * np.subtract(p1, p0)
+
+    def arc(cx, cy, a0, a1):
+        a = np.linspace(a0, a1, int(np.ceil(abs(a1 - a0) * r / ds)) + 1)
+        return np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+
+    path = _polyline_with_arcs([
+        line((x0, 0.0), (x0, 0.02)), arc(x0 - r, 0.02, 0.0, np.pi),  # +y, left about to -y
+        line((x0 - 2 * r, 0.02), (x0 - 2 * r, 0.01)), arc(x0 - r, 0.01, np.pi, 1.5 * np.pi),
+        line((x0 - r, 0.01 - r), (x0 + 0.15, 0.01 - r))])  # on to the left: +x
+    gains = ControllerGains()
+    q0 = start_configuration(path, s=0.0)
+    result = simulate(PathFollowingController(robot(), path, gains), q0, SURFACE,
+                      path.duration_s + 0.5)
+    assert result.done[-1]
+    s = np.linspace(0.0, path.duration_s, 4000)
+    tangent = np.array([path.unit_tangent(si) for si in s])
+    path_heading = np.unwrap(np.arctan2(tangent[:, 1], tangent[:, 0]))
+    y = result.R_world_tool[:, :, 1]
+    heading = np.unwrap(np.arctan2(y[:, 1], y[:, 0]))
+    heading += path_heading[0] - heading[0]  # the start is on the path's tangent
+    assert np.ptp(path_heading) > np.pi  # more than the half turn that tells the ways apart
+    tolerance = gains.heading_rate_max_rad_s / gains.k_p1  # [rad]
+    assert heading.min() >= path_heading.min() - tolerance
+    assert heading.max() <= path_heading.max() + tolerance
+    assert abs(heading[-1] - path_heading[-1]) <= tolerance

@@ -325,3 +325,53 @@ def test_the_cut_out_mesh_program_winds_within_the_wrist(tmp_path):
     x, y = raster.points_part[:, 0], raster.points_part[:, 1]
     distance = np.hypot(np.maximum(np.abs(x - cx) - hx, 0.0), np.maximum(np.abs(y - cy) - hy, 0.0))
     assert distance.min() >= bench.PAD_RADIUS_M
+
+
+def test_the_cut_out_run_turns_the_wrist_the_way_the_program_winds(tmp_path):
+    """The reference controller in the env on the cut-out sheet's program, on its waypoint
+    curve (the env's path for a plan without the curvature bound), through the first cell,
+    the first join and the second cell's first passes, at about the v_d the planner gives it
+    (docs/regions.md). The first cell's passes are short and their U-turns come faster than
+    the heading governor turns the tool, so at the join the heading is behind by more than
+    half a turn. The run then stopped at the last joint's −2π limit ("joint_limit"): the
+    governor caught up the shorter way round, a whole turn off the winding the program placed
+    the wrist for. Now the run completes and the last joint stays within the range
+    ``run_wrist_angles`` predicts. Tolerance: the lag of the attitude loop (k_p) behind a
+    reference turning at the governor's limit, without the feedforward that shortens it."""
+    from baselines.policies import reference_policy
+    from planners.controller import ControllerGains
+    from planners.programs.raster import run_wrist_angles
+    from surface_finish_env.env import SurfaceFinishEnv
+    from surface_finish_env.planned_task import PlannedTaskData
+
+    workpiece = load_workpiece(_bench_cutout().write_mesh(tmp_path / "cutout_sheet.stl"))
+    robot = load_robot("ur10")
+    program = raster_waypoints(robot, workpiece, RasterPattern())
+    raster = program.raster
+    first_join = np.flatnonzero(raster.in_join)[0]
+    after = raster.pass_index[first_join:]
+    end = first_join + np.flatnonzero(after >= after[after >= 0][0] + 2)[0]  # 2 passes on
+    q = program.q[:end + 1]
+    points = np.array([robot.tcp_pose(qi).translation for qi in q])
+    axes = np.array([robot.tcp_pose(qi).rotation[:, 2] for qi in q])
+    speed = 0.115  # [m/s]
+    length = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+    task = PlannedTaskData("ur10", speed, points, axes, q, length / speed, 0.7, 0.0)
+    env = SurfaceFinishEnv(robot="ur10", task=task.task(workpiece=workpiece))
+    policy = reference_policy(env)
+    obs, _ = env.reset(seed=0)
+    wrist, state, first = [], None, np.ones(1, dtype=bool)
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=first)
+        first[:] = False
+        obs, _, terminated, truncated, info = env.step(action)
+        wrist.append(float(env.data.qpos[5]))
+        if terminated or truncated:
+            break
+    env.close()
+    assert info["termination_reason"] == "path_completed"
+    gains = ControllerGains()
+    tolerance = gains.heading_rate_max_rad_s / gains.k_p1  # [rad]
+    predicted = run_wrist_angles(robot, raster, program.q)[:end + 1]
+    assert predicted.min() - tolerance <= min(wrist)
+    assert max(wrist) <= predicted.max() + tolerance

@@ -14,12 +14,20 @@ it is limited, the heading lags and catches up on the next straight, the tool st
 surface normal, and the travel (``travel_twist``, which does not depend on the heading) keeps
 the tool on the path. The pad is axisymmetric: its heading moves neither the pad nor the
 contact.
+
+The lag is carried unwrapped: the turn of t about n from one period to the next (the shorter
+way, t turns little in a period) is added to it, so a reference that has fallen behind by more
+than half a turn still catches up the way t turned, not the shorter way round. The reference's
+angle about n then stays within the angles t has taken since the start, unwrapped, and so does
+the wrist's: the programs place the last joint for that winding
+(``planners.programs.raster.run_wrist_angles``). Taking the shorter way instead turns the wrist
+a whole turn off it, the other way round (the cut-out sheet: docs/regions.md).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import atan2, cos, isfinite, sin, sqrt
+from math import atan2, cos, isfinite, pi, sin, sqrt
 
 import numpy as np
 
@@ -47,7 +55,9 @@ class HeadingGovernor:
 
     def reset(self) -> None:
         """Forget the reference: the next ``update`` starts on t."""
-        self._direction: np.ndarray | None = None
+        self._direction: np.ndarray | None = None  # the reference (unit)
+        self._target: np.ndarray | None = None  # t made normal to the axis, last period (unit)
+        self._lag = 0.0  # signed angle about the axis from the reference to t, unwrapped [rad]
 
     def update(
         self, tangent_world: np.ndarray, axis_world: np.ndarray, dt: float
@@ -64,21 +74,31 @@ class HeadingGovernor:
         if target is None:  # t along the axis: nothing to turn toward
             return None
         previous = None if self._direction is None else _in_plane(self._direction, n)
-        if previous is None:
-            self._direction = target
+        last = None if self._target is None else _in_plane(self._target, n)
+        self._target = target
+        if previous is None or last is None:
+            self._direction, self._lag = target, 0.0
             return None
-        # signed angle about n from the reference to t
-        angle = atan2(float(n @ np.cross(previous, target)), float(previous @ target))
+        # the lag, unwrapped: the angle from the reference to t (in (-π, π]) plus the whole
+        # turns that put it nearest the last lag plus t's own turn since then
+        angle = _signed_angle(previous, target, n)
+        carried = self._lag + _signed_angle(last, target, n)
+        lag = angle + 2.0 * pi * round((carried - angle) / (2.0 * pi))
         step = self.rate_max * dt
-        if abs(angle) <= step:
-            self._direction = target
+        if abs(lag) <= step:
+            self._direction, self._lag = target, 0.0
             return None
-        turn = step if angle > 0.0 else -step
+        turn = step if lag > 0.0 else -step
         side = np.cross(n, previous)  # previous turned by +90° about n
         direction = cos(turn) * previous + sin(turn) * side
-        self._direction = direction
-        rate = (self.rate_max if angle > 0.0 else -self.rate_max) * np.cross(n, direction)
+        self._direction, self._lag = direction, lag - turn
+        rate = (self.rate_max if lag > 0.0 else -self.rate_max) * np.cross(n, direction)
         return GovernedHeading(direction, rate)
+
+
+def _signed_angle(a: np.ndarray, b: np.ndarray, n: np.ndarray) -> float:
+    """The angle [rad] in (-π, π] about the unit ``n`` from ``a`` to ``b`` (both normal to it)."""
+    return atan2(float(n @ np.cross(a, b)), float(a @ b))
 
 
 def _in_plane(v: np.ndarray, n: np.ndarray) -> np.ndarray | None:
