@@ -7,6 +7,10 @@ in the env on the plan's task and accumulates the Preston removal map
 (``surface_finish_env.removal``); it returns a ``FinishResult``. ``write_finish_outputs(result,
 folder)`` writes the files ``surface-finish finish`` leaves in ``--out`` (its module docstring
 lists them), which is argument parsing and printing around these two calls.
+
+``run_plan`` is the last two steps alone: the run and its removal map on a plan made before
+(``PlannedTaskData.load`` of finish's ``plan.npz``), with no planning; ``write_run_outputs``
+writes that run's files.
 """
 
 from __future__ import annotations
@@ -83,6 +87,19 @@ class FinishResult:
     summary: dict[str, Any]  # flat keys: summary.json
 
 
+@dataclass(frozen=True)
+class PlanRun:
+    """The reference controller's run on a plan's task and its removal map (world frame, SI)."""
+
+    rollout: dict[str, np.ndarray]  # per env step: time_s, pad_tip_world_m, in_contact, ...
+    removal: Any  # surface_finish_env.removal.RemovalMap
+    removal_model: Any  # surface_finish_env.removal.RemovalModel
+    path_length_m: float  # of the env's path
+    run_wall_s: float  # wall time of the run in the env [s]
+    metrics: dict[str, Any]  # summary.json's run keys: completion_rate, termination_reason, ...
+    removal_figures: dict[str, Any]  # summary.json's removal keys: coverage_fraction, ...
+
+
 def finish_part(robot: RobotModel, workpiece: Workpiece,
                 settings: FinishSettings | None = None, *,
                 executor: concurrent.futures.Executor | None = None,
@@ -112,26 +129,45 @@ def finish_part(robot: RobotModel, workpiece: Workpiece,
         f"{trajectory.duration_s:.2f} s (turns {turn_time:.2f} s), "
         f"{trajectory.stats.iterations} iterations, {plan_wall:.1f} s")
     say("[3/4] reference controller in the env ...")
-    t_run = time.perf_counter()
     task_data = _planned_task_data(robot, trajectory, q, settings.torque_fraction)
-    rollout, env, metrics = _rollout(robot, task_data.task(workpiece=workpiece), q, on_pass)
-    run_wall = time.perf_counter() - t_run
-    say("[4/4] removal map ...")
-    removal, model, removal_figures = _removal(env, workpiece, rollout, settings)
+    run = run_plan(robot, workpiece, task_data, q, on_pass, settings, progress=say)
+    model = run.removal_model
     summary = {
         "n_waypoints": int(len(q)), "n_passes": int(n_passes), "step_over_m": step_over,
-        "path_length_m": float(env.task.path.length_m),
+        "path_length_m": run.path_length_m,
         "speed_mps": float(trajectory.speed_mps), "duration_s": float(trajectory.duration_s),
         "turn_time_s": turn_time, "plan_wall_s": plan_wall, "plan_solver": solver,
-        "plan_pieces": n_pieces, "run_wall_s": run_wall,
-        "total_wall_s": time.perf_counter() - t_start, **metrics, **removal_figures,
+        "plan_pieces": n_pieces, "run_wall_s": run.run_wall_s,
+        "total_wall_s": time.perf_counter() - t_start, **run.metrics, **run.removal_figures,
         "preston_coefficient": model.preston_coefficient_m2_per_N,
         "pressure_distribution": model.pressure, "pattern": settings.pattern,
         "workpiece": workpiece.name, "robot": robot.name,
     }
     return FinishResult(robot, workpiece, settings, q, on_pass, int(n_passes), step_over,
-                        trajectory, solver, n_pieces, rollout, removal, model, task_data,
-                        summary)
+                        trajectory, solver, n_pieces, run.rollout, run.removal, model,
+                        task_data, summary)
+
+
+def run_plan(robot: RobotModel, workpiece: Workpiece, task_data: Any, q: np.ndarray,
+             on_pass: np.ndarray, settings: FinishSettings | None = None, *,
+             progress: Callable[[str], None] | None = None) -> PlanRun:
+    """The reference controller in the env on a plan's task and the run's removal map, the
+    last two steps of ``finish_part`` without its planning.
+
+    ``task_data``: the plan's ``PlannedTaskData`` (``finish_part``'s, or
+    ``PlannedTaskData.load`` of finish's ``plan.npz``); ``q`` (N+1, 6) [rad] and ``on_pass``
+    (N,): the program's waypoints and pass flags (finish's ``waypoints.npy``, and its program's
+    ``stage_on_pass()``); ``settings``: its margin for the removal map.
+    """
+    settings = FinishSettings() if settings is None else settings
+    say = progress or (lambda line: None)
+    t_run = time.perf_counter()
+    rollout, env, metrics = _rollout(robot, task_data.task(workpiece=workpiece), q, on_pass)
+    run_wall = time.perf_counter() - t_run
+    say("[4/4] removal map ...")
+    removal, model, removal_figures = _removal(env, workpiece, rollout, settings)
+    return PlanRun(rollout, removal, model, float(env.task.path.length_m), run_wall, metrics,
+                   removal_figures)
 
 
 def _program(robot: RobotModel, workpiece: Workpiece, settings: FinishSettings):
@@ -201,7 +237,7 @@ def _rollout(robot: RobotModel, task: Any, q: np.ndarray, on_pass: np.ndarray):
     start_tip = np.asarray(info["pad_tip_world_m"], dtype=float).copy()
     keys = ("time_s", "normal_force_N", "filtered_normal_force_N", "in_contact",
             "path_error_m", "progress")
-    rec: dict[str, list] = {k: [] for k in (*keys, "pad_tip_world_m")}
+    rec: dict[str, list] = {k: [] for k in (*keys, "pad_tip_world_m", "joint_position_rad")}
     state, first = None, np.ones(1, dtype=bool)
     while True:
         action, state = policy.predict(obs, state=state, episode_start=first)
@@ -210,6 +246,7 @@ def _rollout(robot: RobotModel, task: Any, q: np.ndarray, on_pass: np.ndarray):
         for k in keys:
             rec[k].append(info[k])
         rec["pad_tip_world_m"].append(np.asarray(info["pad_tip_world_m"], dtype=float).copy())
+        rec["joint_position_rad"].append(env.data.qpos[:robot.nq].copy())
         if terminated or truncated:
             break
     out = {k: np.asarray(v) for k, v in rec.items()}
@@ -275,8 +312,7 @@ def _removal(env, workpiece: Workpiece, rollout: dict[str, np.ndarray],
 def write_finish_outputs(result: FinishResult, folder: str | Path) -> None:
     """The files of ``surface-finish finish`` (its module docstring) into ``folder``, each
     written atomically."""
-    from baselines.files import write_json, write_npy, write_npz
-    from baselines.plots import removal_figure
+    from baselines.files import write_npy
     from baselines.robot_program import write_robot_program
 
     out = Path(folder)
@@ -284,19 +320,28 @@ def write_finish_outputs(result: FinishResult, folder: str | Path) -> None:
     write_npy(out / "waypoints.npy", q)
     _write_plan(out, result)
     write_robot_program(out, traj, robot.name, result.workpiece.name)
-    write_npz(out / "rollout.npz", **{k: v for k, v in result.rollout.items()
-                                      if k != "path_error_m"})
-    removal = result.removal
+    write_run_outputs(out, result.workpiece, result.rollout, result.removal, result.summary,
+                      title=f"{result.workpiece.name}: {result.settings.pattern}, "
+                            f"{result.n_passes} passes, v_d {traj.speed_mps:.3f} m/s")
+
+
+def write_run_outputs(folder: str | Path, workpiece: Workpiece, rollout: dict[str, np.ndarray],
+                      removal: Any, summary: dict[str, Any], title: str) -> None:
+    """A run's files of ``surface-finish finish`` into ``folder``, each written atomically:
+    ``rollout.npz``, ``removal_map.npz``, ``removal_map.png`` (titled ``title``) and
+    ``summary.json``."""
+    from baselines.files import write_json, write_npz
+    from baselines.plots import removal_figure
+
+    out = Path(folder)
+    write_npz(out / "rollout.npz", **{k: v for k, v in rollout.items() if k != "path_error_m"})
     write_npz(out / "removal_map.npz", x_m=removal.x_m, y_m=removal.y_m, depth_m=removal.depth_m,
               region_mask=removal.region_mask, margin_mask=removal.margin_mask,
               cell_area_m2=removal.cell_area_m2)
-    tips = np.vstack([result.rollout["start_tip_world_m"][None],
-                      result.rollout["pad_tip_world_m"]])
-    removal_figure(removal, result.workpiece, str(out / "removal_map.png"),
-                   result.workpiece.to_local(tips),
-                   title=f"{result.workpiece.name}: {result.settings.pattern}, "
-                         f"{result.n_passes} passes, v_d {traj.speed_mps:.3f} m/s")
-    write_json(out / "summary.json", result.summary)
+    tips = np.vstack([rollout["start_tip_world_m"][None], rollout["pad_tip_world_m"]])
+    removal_figure(removal, workpiece, str(out / "removal_map.png"), workpiece.to_local(tips),
+                   title=title)
+    write_json(out / "summary.json", summary)
 
 
 def _write_plan(out: Path, result: FinishResult) -> None:

@@ -1,6 +1,6 @@
 """A sheet with a rectangular cut-out, as an open surface mesh, finished with finish's defaults.
 
-    python benchmarks/bench_cutout_part.py --out DIR [--mesh-only]
+    python benchmarks/bench_cutout_part.py --out DIR [--mesh-only | --measure-only | --replay]
 
 Writes ``DIR/cutout_sheet.stl`` (a gently curved 0.30 × 0.24 m sheet, 4 mm triangles, a
 60 × 40 mm cut-out off centre: its faces removed, so the mesh is open with a hole), runs
@@ -8,7 +8,10 @@ Writes ``DIR/cutout_sheet.stl`` (a gently curved 0.30 × 0.24 m sheet, 4 mm tria
 setting at its default, and prints what the issue asks of it: completion, coverage of the
 region around the hole, in-contact samples inside the hole (the cut-out grown by the pad's
 radius), force RMSE on the passes and removal-depth CoV. ``--measure-only`` reads those
-figures again from an earlier run's ``DIR/run`` and ``DIR/summary.json``.
+figures again from an earlier run's ``DIR/run``. ``--replay`` runs the env again on that run's
+plan (``DIR/run/plan.npz``, no planning: ``baselines.finishing.run_plan``) with the code as it is
+now, writes the run's files of ``finish`` into ``DIR/replay`` (its ``summary.json`` keeps the
+plan's keys of ``DIR/run/summary.json``) and prints the figures of the replay.
 
 What is measured (docs/regions.md, "The cut-out sheet"):
 
@@ -74,17 +77,17 @@ def write_mesh(path: Path) -> Path:
     return path
 
 
-def measure(out: Path) -> dict:
-    """The issue's figures of the run in ``out`` (module docstring)."""
+def measure(out: Path, run: str = "run") -> dict:
+    """The issue's figures of the run in ``out / run`` (module docstring)."""
     from planners.parts import load_workpiece
 
-    summary = json.loads((out / "summary.json").read_text())
+    summary = json.loads((out / run / "summary.json").read_text())
     workpiece = load_workpiece(out / "cutout_sheet.stl")
-    with np.load(out / "run" / "rollout.npz") as r:
+    with np.load(out / run / "rollout.npz") as r:
         tips = workpiece.to_local(r["pad_tip_world_m"])
         contact = r["in_contact"].astype(bool)
     near = hole_distance(tips[:, 0], tips[:, 1])
-    with np.load(out / "run" / "removal_map.npz") as m:
+    with np.load(out / run / "removal_map.npz") as m:
         X, Y = np.meshgrid(m["x_m"], m["y_m"])
         around = (hole_distance(X, Y) <= 0.04) & ~in_hole(X, Y)
         removed = m["depth_m"] > 0.0
@@ -99,16 +102,54 @@ def measure(out: Path) -> dict:
             "coverage_around_hole_finished_region": float(removed[region_band].mean())}
 
 
+def replay(out: Path) -> Path:
+    """The env again on ``out/run``'s plan with finish's defaults (module docstring): the
+    program rebuilt (IK only, checked against the run's ``waypoints.npy``), the plan's task
+    loaded from its ``plan.npz``; returns ``out/replay``."""
+    from baselines.finishing import FinishSettings, run_plan, write_run_outputs
+    from planners.programs import raster_waypoints
+    from planners.robot import load_robot
+    from surface_finish_env.config import SetupConfig
+    from surface_finish_env.env import resolve_workpiece
+    from surface_finish_env.planned_task import PlannedTaskData
+
+    run, folder = out / "run", out / "replay"
+    summary = json.loads((run / "summary.json").read_text())
+    robot = load_robot(summary["robot"])
+    workpiece = resolve_workpiece(SetupConfig(robot=robot.name,
+                                              workpiece=str(out / "cutout_sheet.stl")))
+    settings = FinishSettings()
+    program = raster_waypoints(robot, workpiece, settings.raster)
+    if not np.array_equal(program.q, np.load(run / "waypoints.npy")):
+        raise SystemExit(f"the program differs from {run / 'waypoints.npy'}: plan it again")
+    task_data = PlannedTaskData.load(run / "plan.npz")
+    result = run_plan(robot, workpiece, task_data, program.q, program.raster.stage_on_pass(),
+                      settings)
+    model = result.removal_model
+    summary.update({"path_length_m": result.path_length_m, "run_wall_s": result.run_wall_s,
+                    **result.metrics, **result.removal_figures,
+                    "preston_coefficient": model.preston_coefficient_m2_per_N,
+                    "pressure_distribution": model.pressure})
+    folder.mkdir(exist_ok=True)
+    write_run_outputs(folder, workpiece, result.rollout, result.removal, summary,
+                      title=f"{workpiece.name}: replay of the plan, {summary['n_passes']} "
+                            f"passes, v_d {task_data.speed_mps:.3f} m/s")
+    return folder
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--mesh-only", action="store_true")
     p.add_argument("--measure-only", action="store_true")
+    p.add_argument("--replay", action="store_true")
     args = p.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    code = "not run (--measure-only)"
-    if not args.measure_only:
+    code, run = "not run (--measure-only)", "run"
+    if args.replay:
+        code, run = f"not run (--replay: {replay(args.out)})", "replay"
+    elif not args.measure_only:
         mesh = write_mesh(args.out / "cutout_sheet.stl")
         print(f"wrote {mesh}")
         if args.mesh_only:
@@ -119,8 +160,10 @@ def main() -> None:
                     "--overwrite", "--json", str(args.out / "summary.json")])
         if not (args.out / "summary.json").exists():
             raise SystemExit(code)  # failed before the run: nothing to measure
-    f = measure(args.out)
-    print(f"finish exit {code}: completion {f['completion_rate']:.2f}, coverage "
+    f = measure(args.out, run)
+    print(f"finish exit {code}: completion {f['completion_rate']:.2f} "
+          f"({f['termination_reason']} at {100.0 * f['finished_fraction']:.1f} % of the path), "
+          f"coverage "
           f"{f['coverage_fraction']:.3f} (finished region), {f['coverage_around_hole']:.3f} "
           f"(region left by the margin, within 40 mm of the hole; finished region there: "
           f"{f['coverage_around_hole_finished_region']:.3f}), in-contact samples within the "

@@ -104,3 +104,31 @@ def test_the_pipeline_is_one_library_call(tmp_path):
     assert {p.name for p in tmp_path.iterdir()} == {
         "waypoints.npy", "plan.npz", "plan.json", "trajectory.csv", "program.script",
         "rollout.npz", "removal_map.npz", "removal_map.png", "summary.json"}
+
+
+def test_a_saved_plan_runs_again_without_planning(tmp_path):
+    """``run_plan``: the reference run and removal map on a plan loaded from its file (the
+    shipped blade plan, a weave: every stage on the pass), no planning; ``write_run_outputs``
+    writes the run's files, the rollout with the env's joint positions at every step."""
+    from baselines.finishing import run_plan, write_run_outputs
+    from planners.parts import default_workpiece
+    from planners.robot import load_robot
+    from surface_finish_env.planned_task import PlannedTaskData, shipped_task_file
+
+    robot = load_robot("ur10")
+    data = PlannedTaskData.load(shipped_task_file("ur10"))
+    q = data.waypoints_q
+    run = run_plan(robot, default_workpiece("ur10"), data, q, np.ones(len(q) - 1, dtype=bool))
+    assert run.metrics["termination_reason"] == "path_completed"
+    assert run.metrics["completion_rate"] == 1.0 and run.removal_figures["coverage_fraction"] > 0
+    write_run_outputs(tmp_path, default_workpiece("ur10"), run.rollout, run.removal,
+                      {**run.metrics, **run.removal_figures}, title="replay")
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "rollout.npz", "removal_map.npz", "removal_map.png", "summary.json"}
+    with np.load(tmp_path / "rollout.npz") as r:
+        joints = r["joint_position_rad"]
+        assert joints.shape == (r["time_s"].size, robot.nq)
+    # one control period from rest at the plan's first waypoint: within the velocity limits
+    dt = float(np.diff(run.rollout["time_s"][:2])[0])
+    assert np.all(np.abs(joints[0] - q[0]) <= robot.velocity_limits * dt)
+    assert np.all((joints > robot.position_lower) & (joints < robot.position_upper))

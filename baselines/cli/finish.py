@@ -9,12 +9,12 @@ argument parsing and printing around ``baselines.finishing.finish_part`` and
 ``--out DIR`` receives ``waypoints.npy`` (N, 6) [rad]; ``plan.npz`` (the keys ``surface-finish
 plan`` writes, plus those of ``PlannedTaskData``, so ``gym.make(..., task="DIR/plan.npz")`` runs it)
 and ``plan.json``; ``rollout.npz`` (``time_s``, ``pad_tip_world_m`` (T, 3), ``in_contact``,
-``normal_force_N``, ``on_pass``: true on the passes' stages, and more); ``removal_map.npz``
-(``x_m``, ``y_m`` grid axes in the part's surface frame, ``depth_m`` (ny, nx), ``region_mask``, and
-more); ``removal_map.png``; ``trajectory.csv`` (``time_s,q1_rad,…,q6_rad``, one row per control
-period, 1/125 s) and ``program.script``, a URScript program that plays it back with ``servoj``
-inside ``force_mode`` (``baselines.robot_program``); and ``summary.json`` (flat keys; also
-written to ``--json``).
+``normal_force_N``, ``on_pass``: true on the passes' stages, ``joint_position_rad`` (T, 6) [rad],
+and more); ``removal_map.npz`` (``x_m``, ``y_m`` grid axes in the part's surface frame,
+``depth_m`` (ny, nx), ``region_mask``, and more); ``removal_map.png``; ``trajectory.csv``
+(``time_s,q1_rad,…,q6_rad``, one row per control period, 1/125 s) and ``program.script``, a
+URScript program that plays it back with ``servoj`` inside ``force_mode``
+(``baselines.robot_program``); and ``summary.json`` (flat keys; also written to ``--json``).
 
 ``--out`` is a new folder, an empty one, or one ``finish`` filled before (it holds the marker
 file ``baselines.output_folder.OUTPUT_MARKER``); another non-empty folder is refused unless
