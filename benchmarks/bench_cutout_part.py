@@ -1,14 +1,16 @@
 """A sheet with a rectangular cut-out, as an open surface mesh, finished with finish's defaults.
 
     python benchmarks/bench_cutout_part.py --out DIR [--mesh-only | --measure-only | --replay]
+        [--workers K]
 
 Writes ``DIR/cutout_sheet.stl`` (a gently curved 0.30 × 0.24 m sheet, 4 mm triangles, a
 60 × 40 mm cut-out off centre: its faces removed, so the mesh is open with a hole), runs
 ``surface-finish finish --workpiece DIR/cutout_sheet.stl --out DIR/run`` with every other
-setting at its default, and prints what the issue asks of it: completion, coverage of the
-region around the hole, in-contact samples inside the hole (the cut-out grown by the pad's
-radius), force RMSE on the passes and removal-depth CoV. ``--measure-only`` reads those
-figures again from an earlier run's ``DIR/run``. ``--replay`` runs the env again on that run's
+setting at its default (``--workers``: the pieces planned side by side, default finish's),
+and prints what the issue asks of it: completion, coverage of the region around the hole,
+in-contact samples inside the hole (the cut-out grown by the pad's radius), force RMSE on
+the passes and removal-depth CoV. ``--measure-only`` reads those figures again from an earlier
+run's ``DIR/run``. ``--replay`` runs the env again on that run's
 plan (``DIR/run/plan.npz``, no planning: ``baselines.finishing.run_plan``) with the code as it is
 now, writes the run's files of ``finish`` into ``DIR/replay`` (its ``summary.json`` keeps the
 plan's keys of ``DIR/run/summary.json``) and prints the figures of the replay.
@@ -32,7 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-HOLE = (0.04, 0.01, 0.03, 0.02)  # centre x, y and half sizes [m] in the sheet's frame
+# centre x, y and half sizes [m] in the sheet's frame, its sides on the triangles' edges
+# (CELL from -SIZE / 2): the faces the mesh leaves out are exactly the cut-out
+HOLE = (0.04, 0.008, 0.03, 0.02)
 SIZE = (0.30, 0.24)  # [m]
 CELL = 0.004  # [m]
 PAD_RADIUS_M = 0.015  # the pad's (planners.robot.ToolSpec)
@@ -144,6 +148,11 @@ def main() -> None:
     p.add_argument("--mesh-only", action="store_true")
     p.add_argument("--measure-only", action="store_true")
     p.add_argument("--replay", action="store_true")
+    from baselines.finishing import FinishSettings
+
+    workers = FinishSettings().workers
+    p.add_argument("--workers", type=int, default=workers,
+                   help=f"pieces planned side by side (finish's --workers; default {workers})")
     args = p.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     code, run = "not run (--measure-only)", "run"
@@ -157,7 +166,8 @@ def main() -> None:
         from baselines.cli import main as cli
 
         code = cli(["finish", "--workpiece", str(mesh), "--out", str(args.out / "run"),
-                    "--overwrite", "--json", str(args.out / "summary.json")])
+                    "--workers", str(args.workers), "--overwrite", "--json",
+                    str(args.out / "summary.json")])
         if not (args.out / "summary.json").exists():
             raise SystemExit(code)  # failed before the run: nothing to measure
     f = measure(args.out, run)

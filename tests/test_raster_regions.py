@@ -20,7 +20,8 @@ from planners.programs import (
     raster_path,
     raster_waypoints,
 )
-from planners.robot import load_robot
+from planners.programs.raster import TRACKING_ALLOWANCE_M
+from planners.robot import ToolSpec, load_robot
 
 SPOT = 0.01  # the default contact spot radius a [m]
 HOLE = (0.01, -0.005, 0.03, 0.02)  # sheet cut-out: centre x, y, half sizes [m] (60 x 40 mm)
@@ -193,7 +194,8 @@ def test_a_larger_gap_is_a_hole_unless_filled(tmp_path):
     assert not gap.finished_over and gap.diameter_m > 2 * SPOT
     assert raster.gap_holes == (gap,) and raster.filled_gaps == ()
     # no point of the program within the gap and its clearance (passes: the margin)
-    assert not _gap_points(raster, gap, min(0.5 * margin, SPOT) - 1e-3).any()
+    assert not _gap_points(raster, gap, RasterPattern(margin_m=margin).hole_clearance
+                           - 1e-3).any()
     assert not _gap_points(raster, gap, margin - 1e-3)[raster.on_pass].any()
     assert raster.n_cells > 1
     # the user says it is part of the surface: the passes run over it
@@ -238,9 +240,12 @@ def _coverage(workpiece, raster, margin: float, band_m: float | None = None) -> 
 @pytest.mark.parametrize("direction", [None, 0.5 * np.pi, 0.25 * np.pi])
 def test_a_sheet_with_a_cut_out_is_covered_around_it(sheet, direction):
     margin = 0.02
-    raster = raster_path(sheet, RasterPattern(margin_m=margin, direction_rad=direction))
+    pattern = RasterPattern(margin_m=margin, direction_rad=direction)
+    raster = raster_path(sheet, pattern)
     x, y = raster.points_part[:, 0], raster.points_part[:, 1]
-    assert not _in_hole(x, y, SPOT).any()  # the pad never touches down in the cut-out
+    # the pad never reaches into the cut-out: every point its radius and the tracking
+    # allowance from the NaN nodes (the hole's edge taken at the part's last nodes, farther)
+    assert _hole_distance(x, y).min() >= pattern.pad_radius_m + pattern.tracking_allowance_m
     assert raster.n_cells > 1 and raster.in_join.any()  # passes split at the hole, joined
     assert _coverage(sheet, raster, margin) >= 0.95
     assert _coverage(sheet, raster, margin, band_m=0.03) >= 0.95
@@ -319,12 +324,66 @@ def test_the_cut_out_mesh_program_winds_within_the_wrist(tmp_path):
     heading = path_heading(raster.path)
     assert heading.max() - heading.min() < _WINDING_BUDGET_RAD + 0.5
     _check_program(workpiece, raster, RasterPattern().margin_m)
-    # the pad (15 mm radius) never touches down in the cut-out: every point, turns and joins
-    # included, at least its radius from it
-    cx, cy, hx, hy = bench.HOLE
+    # the pad never reaches into the cut-out: every point, turns and joins included, at
+    # least its radius and the tracking allowance from it
     x, y = raster.points_part[:, 0], raster.points_part[:, 1]
-    distance = np.hypot(np.maximum(np.abs(x - cx) - hx, 0.0), np.maximum(np.abs(y - cy) - hy, 0.0))
-    assert distance.min() >= bench.PAD_RADIUS_M
+    assert bench.hole_distance(x, y).min() >= bench.PAD_RADIUS_M + TRACKING_ALLOWANCE_M
+
+
+@pytest.fixture(scope="module")
+def cut_out_mesh(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cutout") / "cutout_sheet.stl"
+    return load_workpiece(_bench_cutout().write_mesh(path))
+
+
+@pytest.mark.parametrize(("direction", "turn"), [(None, "semicircle"), (0.5 * np.pi, "u"),
+                                                 (0.25 * np.pi, "semicircle")])
+def test_every_point_keeps_the_pad_and_the_allowance_off_the_cut_out(cut_out_mesh, direction,
+                                                                    turn):
+    """The benchmark's open STL sheet, finish's margin: every program point (passes, turns,
+    joins) lies at least the pad's radius plus the tracking allowance from the cut-out (its
+    true rectangle, not the footprint's nodes), so the tool's path tolerance does not take
+    the pad over its edge. The waypoint curve through them (the env's path) keeps it too, less
+    the sagitta of the turns' waypoint spacing on their radius (half a step-over): the most a
+    curve through points on an arc comes inside it."""
+    from planners.trajectory import waypoint_curve
+
+    bench = _bench_cutout()
+    pattern = RasterPattern(direction_rad=direction, turn=turn)
+    assert pattern.pad_radius_m == bench.PAD_RADIUS_M == ToolSpec().pad_radius_m
+    keep = pattern.pad_radius_m + pattern.tracking_allowance_m
+    assert pattern.hole_clearance == keep  # the default margin leaves room for it
+    raster = raster_path(cut_out_mesh, pattern)
+    assert raster.n_cells > 1 and raster.in_join.any()
+    x, y = raster.points_part[:, 0], raster.points_part[:, 1]
+    assert bench.hole_distance(x, y).min() >= keep
+    turn_points = ~raster.on_pass & ~raster.in_join
+    steps = np.hypot(*np.diff(raster.points_part[:, :2], axis=0).T)
+    spacing = steps[turn_points[1:] & turn_points[:-1]].max()
+    sagitta = spacing**2 / (8.0 * 0.5 * raster.step_over_m)
+    curve = waypoint_curve(raster.path.points_world)
+    local = cut_out_mesh.to_local(curve(np.linspace(0.0, curve.x[-1], 100_000)))
+    assert bench.hole_distance(local[:, 0], local[:, 1]).min() >= keep - sagitta
+
+
+def test_the_hole_clearance_is_the_pad_and_the_planners_path_tolerance():
+    """The allowance is the planners' path tolerance (one bound on the tool's distance from
+    the program), and the clearance never exceeds the margin the passes keep."""
+    import inspect
+
+    from planners.trajectory.collocation import plan_time_optimal
+
+    tolerance = inspect.signature(plan_time_optimal).parameters["path_tolerance_m"].default
+    assert TRACKING_ALLOWANCE_M == tolerance
+    pattern = RasterPattern()
+    assert pattern.tracking_allowance_m == TRACKING_ALLOWANCE_M
+    assert pattern.hole_clearance == pytest.approx(ToolSpec().pad_radius_m + tolerance)
+    assert RasterPattern(margin_m=0.01).hole_clearance == 0.01
+    assert RasterPattern(margin_m=0.05, pad_radius_m=0.02,
+                         tracking_allowance_m=0.0).hole_clearance == 0.02
+    for name in ("pad_radius_m", "tracking_allowance_m"):
+        with pytest.raises(ValueError, match=name):
+            RasterPattern(**{name: -1e-3})
 
 
 def test_the_cut_out_run_turns_the_wrist_the_way_the_program_winds(tmp_path):

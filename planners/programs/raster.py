@@ -22,11 +22,13 @@ Geometry, all in the part's surface frame (x, y in the approach plane, z = h(x, 
   opposite to pass j and a **turn** joins the end of one to the start of the next beyond the
   pass ends (in the margin band): ``"semicircle"`` (a half circle on the segment between the
   two pass ends, in the plan) or ``"u"`` (straight legs of half the ends' distance along the
-  travel, then the half circle). A turn stays on the part and min(margin/2, a) off its
-  holes; where the turn on the ends' chord does not (or the ends lie more than
-  a step-over apart along the passes), the turn is made at the farther end (the nearer pass
-  continued along its line), else at the nearer end, else both ends move inward by ½, 1, 2,
-  ... step-overs (``RasterPath.end_trims_m``); where nothing fits, the cell is split there.
+  travel, then the half circle). A turn stays on the part and ``hole_clearance`` off its
+  holes (the pad's radius plus ``tracking_allowance_m``, at most the margin; joins too, and
+  a pass's dip below the margin); where the turn on the ends' chord does not (or the ends lie
+  more than a step-over apart along the passes), the turn is made at the farther end (the
+  nearer pass continued along its line), else at the nearer end, else both ends move inward
+  by ½, 1, 2, ... step-overs (``RasterPath.end_trims_m``); where nothing fits, the cell is
+  split there.
 - **Joins**: the cells run in turn (the nearest next, greedy), each joined to the next by a
   move in contact along the part (``raster_regions.join_path``: straight where it keeps the
   margin from the edge, else around the holes on a grid of the region), its points flagged
@@ -77,7 +79,7 @@ from planners.programs.raster_regions import (
     pass_pieces,
     region_edge,
 )
-from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M, RobotModel
+from planners.robot import DEFAULT_CONTACT_SPOT_RADIUS_M, RobotModel, ToolSpec
 from planners.trajectory import waypoint_curve
 
 DEFAULT_OVERLAP = 0.7
@@ -88,6 +90,14 @@ direction shift the removal to alternate sides), while 0.8 a is best without fee
 is in docs/finishing.md, "The step-over"."""
 
 TURN_SHAPES = ("semicircle", "u")
+
+TRACKING_ALLOWANCE_M = 1e-3
+"""Room [m] the program leaves around a hole beyond the pad's radius, for the tool's path
+tolerance: the planners hold the TCP within ``path_tolerance_m`` (1 mm) of the waypoint curve
+(``plan_time_optimal``, ``PathParameterOptions``), and the controller tracks the plan with an
+error of its own, so a turn placed at the pad's radius exactly lets the pad over the hole's
+edge. The planner's tolerance is the bound the project sets on the tool's distance from the
+program; ``tests/test_raster_regions.py`` checks that the two stay equal."""
 
 _COAXIAL = 0.999  # |last joint axis · tool z| above which the last joint rolls the tool
 _WRIST_MARGIN_RAD = 0.1  # kept from the last joint's limits by the run's wrist angles
@@ -139,16 +149,20 @@ class RasterPattern:
     hold_roll: bool = True  # tool y along the pass direction everywhere (no wrist turn-over)
     gap_size_m: float | None = None  # scan gaps up to this wide are finished over; None: 2 a
     fill_gaps: bool = False  # finish over every gap of a scan (none is a hole)
+    pad_radius_m: float = ToolSpec().pad_radius_m  # turns and joins keep it off the holes
+    tracking_allowance_m: float = TRACKING_ALLOWANCE_M  # kept off the holes beyond the pad
 
     def __post_init__(self) -> None:
-        for name in ("contact_spot_radius_m", "waypoint_spacing_m"):
+        for name in ("contact_spot_radius_m", "waypoint_spacing_m", "pad_radius_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"RasterPattern.{name} must be > 0, got {value}")
         if not (math.isfinite(self.overlap) and 0.0 <= self.overlap < 1.0):
             raise ValueError(f"RasterPattern.overlap must lie in [0, 1), got {self.overlap}")
-        if not (math.isfinite(self.margin_m) and self.margin_m >= 0.0):
-            raise ValueError(f"RasterPattern.margin_m must be >= 0, got {self.margin_m}")
+        for name in ("margin_m", "tracking_allowance_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"RasterPattern.{name} must be >= 0, got {value}")
         if self.step_over_m is not None:
             if not (math.isfinite(self.step_over_m) and self.step_over_m > 0.0):
                 raise ValueError(f"RasterPattern.step_over_m must be > 0, got {self.step_over_m}")
@@ -175,6 +189,14 @@ class RasterPattern:
         if self.step_over_m is not None:
             return self.step_over_m
         return (1.0 - self.overlap) * 2.0 * self.contact_spot_radius_m
+
+    @property
+    def hole_clearance(self) -> float:
+        """What turns and joins keep from a hole [m]: the pad's radius plus the tracking
+        allowance, so the pad does not reach over the hole's edge, but never more than the
+        margin: the passes keep the margin, and a smaller one lets the pad over it on the
+        passes already."""
+        return min(self.margin_m, self.pad_radius_m + self.tracking_allowance_m)
 
     @property
     def gap_size(self) -> float:
@@ -295,11 +317,17 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
         return np.array([np.interp(target[i], arc[i], c, left=np.nan, right=np.nan)
                          for i in range(u.size)])
 
+    hole_clearance = pattern.hole_clearance
+    held_off = None if hole_xy is None else (  # ≥ 0: the hole's clearance kept
+        lambda uu, cc: hole_xy(*plan(uu, cc)) - (hole_clearance - 1e-6))
+
     def pieces_of(ck: np.ndarray) -> list[tuple[float, float]]:
-        dist = edge(u, np.nan_to_num(ck, nan=c_hi)) - margin
+        cc = np.nan_to_num(ck, nan=c_hi)
+        dist = edge(u, cc) - margin
         dist = np.where(np.isfinite(ck), dist, -1.0)
+        clear = None if held_off is None else held_off(u, cc) >= 0.0
         found = []
-        for i0, i1 in pass_pieces(u, dist, spot, margin):
+        for i0, i1 in pass_pieces(u, dist, spot, margin, clear):
             ua = u[i0] if i0 == 0 else _root(u[i0 - 1], u[i0], dist[i0 - 1], dist[i0])
             ub = u[i1] if i1 == u.size - 1 else _root(u[i1], u[i1 + 1], dist[i1], dist[i1 + 1])
             found.append((ua, ub))
@@ -324,14 +352,13 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
     line_c = [_line_function(u, ck) for ck in lines]
 
     end_spacing = _turn_point_spacing(step, pattern)
-    hole_clearance = min(0.5 * margin, spot)
 
     def turn_clear(pts: np.ndarray) -> bool:
-        # on the part, and min(margin/2, a) off its holes (the pad never touches down in one)
+        # on the part, and the hole clearance off its holes (the pad does not reach into one)
         uu, cc = pts[:, 0], pts[:, 1]
         if edge(uu, cc).min() < 0.0:
             return False
-        return hole_xy is None or bool(hole_xy(*plan(uu, cc)).min() >= hole_clearance)
+        return held_off is None or bool(held_off(uu, cc).min() >= 0.0)
 
     chains = _chains(cells(pieces), pieces, line_c, edge, pattern, step, spot, turn_clear)
     bounds = (u_lo, u_hi, c_lo, c_hi)
@@ -352,7 +379,11 @@ def raster_path(workpiece: Workpiece, pattern: RasterPattern = RasterPattern()  
     def straight_join(p: np.ndarray, q: np.ndarray) -> np.ndarray:
         key = (tuple(p), tuple(q))
         if key not in join_cache:
-            poly = join_path(edge, p, q, bounds, join_clearances)
+            # the hole's clearance kept; without it only where the region is in pieces the pad
+            # cannot move between otherwise
+            poly = join_path(edge, p, q, bounds, join_clearances, held_off)
+            if poly is None and held_off is not None:
+                poly = join_path(edge, p, q, bounds, join_clearances)
             if poly is None:
                 raise RasterGeometryError(
                     f"the region of {workpiece.name} left by a margin of "

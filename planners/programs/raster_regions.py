@@ -9,14 +9,16 @@ surface frame rotated; ``raster``):
   (``RasterGap``).
 - **Pass pieces**: where a pass line lies in the region (edge distance ≥ the margin). A dip
   below the margin shorter than the contact spot's radius that stays above half the margin
-  (the ragged edge of a sampled footprint, a pass grazing a corner) does not split a pass; a
-  piece shorter than the spot radius is dropped (its neighbours' spots cover it).
+  (the ragged edge of a sampled footprint, a pass grazing a corner), and keeps the raster's
+  clearance from the holes, does not split a pass; a piece shorter than the spot radius is
+  dropped (its neighbours' spots cover it).
 - **Cells**: consecutive pass lines whose pieces continue one another one to one
   (``cells``); each cell is a snake of its own.
 - **Joins**: from the end of one cell to the start of the next, in contact along the part:
   the straight move where it keeps the clearance from the region's edge, else the shortest
   path on a grid of the region (Dijkstra, then shortened), at the margin, then closer to the
-  edge where the region left by the margin is in pieces (``join_path``).
+  edge where the region left by the margin is in pieces, keeping a clearance from the holes
+  at every level where one is given (``join_path``).
 """
 
 from __future__ import annotations
@@ -76,10 +78,15 @@ def region_edge(surface: HeightSurface, gap_size_m: float, fill_gaps: bool
 
 
 def _distance_to(nodes: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> EdgeFunction:
-    """(x, y) → the distance [m] to the (ny, nx) ``nodes`` on the grid (x_m, y_m), bilinear
-    between the nodes (0 on them)."""
+    """(x, y) → the distance [m] to the edge of the (ny, nx) hole ``nodes`` on the grid
+    (x_m, y_m), bilinear between the nodes. The edge is taken at the part's nodes around the
+    hole, its eight neighbours (0 there and on the hole; square at a hole's corner): the hole
+    reaches somewhere between its last nodes and the part's first, and the distance to its
+    nodes alone would place a point up to a node spacing (more at a corner) farther from it
+    than it may be."""
     dx, dy = float(x_m[1] - x_m[0]), float(y_m[1] - y_m[0])
-    field = ndi.distance_transform_edt(~nodes, sampling=(dy, dx))
+    rim = ndi.binary_dilation(nodes, structure=np.ones((3, 3), dtype=bool))
+    field = ndi.distance_transform_edt(~rim, sampling=(dy, dx))
 
     def distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
@@ -92,10 +99,11 @@ def _distance_to(nodes: np.ndarray, x_m: np.ndarray, y_m: np.ndarray) -> EdgeFun
 
 
 def pass_pieces(u: np.ndarray, dist: np.ndarray, spot_radius_m: float,
-                margin_m: float) -> list[tuple[int, int]]:
+                margin_m: float, clear: np.ndarray | None = None) -> list[tuple[int, int]]:
     """Index ranges (i0, i1) of the dense samples ``u`` where ``dist`` (edge distance − margin
     [m], −∞ where the pass line is undefined) ≥ 0: the pieces of one pass (module
-    docstring)."""
+    docstring). ``clear`` (bool, per sample): where a dip may go (the holes' clearance kept);
+    None: anywhere."""
     good = dist >= 0.0
     if not good.any():
         return []
@@ -105,7 +113,8 @@ def pass_pieces(u: np.ndarray, dist: np.ndarray, spot_radius_m: float,
     for a, b in zip(starts[1:], ends[1:], strict=True):
         gap = slice(runs[-1][1] + 1, int(a))
         short = u[int(a)] - u[runs[-1][1]] <= spot_radius_m
-        if short and dist[gap].min() >= -0.5 * margin_m:
+        if short and dist[gap].min() >= -0.5 * margin_m and (clear is None
+                                                              or clear[gap].all()):
             runs[-1][1] = int(b)
         else:
             runs.append([int(a), int(b)])
@@ -148,28 +157,41 @@ def segment_clear(edge: Callable[[np.ndarray, np.ndarray], np.ndarray], p: np.nd
 
 def join_path(edge: Callable[[np.ndarray, np.ndarray], np.ndarray], p: np.ndarray,
               q: np.ndarray, bounds: tuple[float, float, float, float],
-              clearances_m: list[float]) -> np.ndarray | None:
+              clearances_m: list[float], held_off: EdgeFunction | None = None
+              ) -> np.ndarray | None:
     """A polyline (M, 2) in plan (u, c) from ``p`` to ``q`` that keeps ``edge`` (plan → signed
-    edge distance [m]) ≥ the first of ``clearances_m`` it can (module docstring); None if it
-    cannot keep even the last one. ``bounds``: (u_lo, u_hi, c_lo, c_hi) of the search grid."""
+    edge distance [m]) ≥ the first of ``clearances_m`` it can (module docstring), and
+    ``held_off`` (plan → [m]: ≥ 0 where the holes' clearance is kept) ≥ 0 at every level;
+    None if it cannot keep even the last one. ``bounds``: (u_lo, u_hi, c_lo, c_hi) of the
+    search grid."""
     u_lo, u_hi, c_lo, c_hi = bounds
     gu = np.arange(u_lo, u_hi + _JOIN_GRID_M, _JOIN_GRID_M)
     gc = np.arange(c_lo, c_hi + _JOIN_GRID_M, _JOIN_GRID_M)
     U, C = np.meshgrid(gu, gc, indexing="ij")
     dist = edge(U, C)
+    off = None if held_off is None else held_off(U, C)
+
+    def kept(level: float) -> EdgeFunction:
+        # ≥ level exactly where edge ≥ level and the holes' clearance is kept
+        if held_off is None:
+            return edge
+        return lambda u, c: np.minimum(edge(u, c), held_off(u, c) + level)
+
     for clearance in clearances_m:
         tol = clearance - 1e-6
-        if segment_clear(edge, p, q, min(tol, _end_level(edge, p, q))):
+        level = min(tol, _end_level(edge, p, q))
+        if segment_clear(kept(level), p, q, level):
             return np.array([p, q])
         free = dist >= clearance
+        if off is not None:
+            free &= off >= 0.0
         if not free.any():
             continue
         path = _grid_path(free, gu, gc, p, q)
         if path is None:
             continue
-        poly = _shorten(edge, np.vstack([p, path, q]),
-                        clearance - min(_JOIN_GRID_M, 0.5 * clearance))
-        return poly
+        level = clearance - min(_JOIN_GRID_M, 0.5 * clearance)
+        return _shorten(kept(level), np.vstack([p, path, q]), level)
     return None
 
 
