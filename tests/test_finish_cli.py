@@ -17,6 +17,7 @@ SUMMARY_KEYS = ("n_waypoints", "n_passes", "path_length_m", "speed_mps", "durati
     (["--step-over", "0.03"], "contact diameter"),
     (["--margin", "0.2"], "leaves no region"),
     (["--placement", "2.5", "0", "0.05"], "reach"),
+    (["--gap-size", "-0.01"], "gap_size_m"),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_work(tmp_path, capsys, extra, message):
     out = tmp_path / "run"
@@ -32,6 +33,55 @@ def test_output_folder_checked_first(tmp_path, capsys):
     code = main(["finish", "--out", str(tmp_path / "missing" / "run")])
     assert code == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_the_gap_options_show_the_librarys_defaults(capsys):
+    from planners.programs import RasterPattern
+
+    with pytest.raises(SystemExit):
+        main(["finish", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"the contact diameter, {RasterPattern().gap_size:g} m)" in text
+    assert "--fill-gaps" in text
+
+
+@pytest.mark.parametrize(("extra", "finished_over"), [
+    ([], False),  # 23 mm: wider than the contact diameter, a hole
+    (["--gap-size", "0.03"], True),
+    (["--fill-gaps"], True),
+])
+def test_the_gap_options_reach_the_raster(tmp_path, monkeypatch, extra, finished_over):
+    """``--gap-size`` and ``--fill-gaps`` are the pattern's ``gap_size_m`` and ``fill_gaps``:
+    the scan with a 23 mm unmeasured spot (``tests/test_raster_regions.py``) gets a raster
+    that keeps it as a hole, or one that finishes over it. The program only: the pipeline
+    stops where the plan would start."""
+    from parts_sources import noisy_scan
+
+    import baselines.finishing
+    from planners.parts import SaddlePanel
+    from planners.programs import raster_path
+
+    scan = tmp_path / "scan.xyz"
+    part = SaddlePanel(width_m=0.2, length_m=0.24)
+    np.savetxt(scan, noisy_scan(part, np.random.default_rng(1), hole=(0.02, -0.01, 0.014)))
+    seen = {}
+
+    def program_only(robot, workpiece, settings, **kwargs):
+        seen["settings"] = settings
+        seen["raster"] = raster_path(workpiece, settings.raster)
+        raise ValueError("stopped before the plan")
+
+    monkeypatch.setattr(baselines.finishing, "finish_part", program_only)
+    out = tmp_path / "run"
+    code = main(["finish", "--workpiece", str(scan), "--out", str(out), *extra])
+    assert code == 2 and not out.exists()
+    pattern = seen["settings"].raster
+    assert pattern.fill_gaps == ("--fill-gaps" in extra)
+    assert pattern.gap_size_m == (0.03 if "--gap-size" in extra else None)
+    (gap,) = seen["raster"].gaps
+    assert gap.diameter_m > pattern.contact_spot_radius_m * 2
+    assert gap.finished_over == finished_over
+    assert seen["raster"].filled_gaps == ((gap,) if finished_over else ())
 
 
 @pytest.mark.slow

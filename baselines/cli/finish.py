@@ -67,8 +67,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="a scan's unmeasured spots up to this wide are finished over, wider "
                         "ones are holes [m] (default: the contact diameter, "
                         f"{defaults.gap_size:g} m)")
-    p.add_argument("--fill-gaps", action="store_true",
-                   help="finish over every unmeasured spot of a scan (none is a hole)")
+    p.add_argument("--fill-gaps", action="store_true", default=defaults.fill_gaps,
+                   help="finish over every unmeasured spot of a scan, whatever its size (none "
+                        "is a hole; docs/regions.md, \"Scan gaps\")")
     p.add_argument("--count", type=positive_int, default=None,
                    help=f"weave: number of waypoints (default: {settings.weave_count})")
     p.add_argument("--intervals-per-stage", type=positive_int,
