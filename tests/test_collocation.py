@@ -267,23 +267,38 @@ def test_gravity_at_a_rest_end_over_the_bound_is_named_before_solving(robot, way
 
 
 @pytest.mark.skipif(not compiler_available(), reason="no C compiler")
-def test_compiled_cached_derivatives_give_the_same_plan(robot, waypoints, solved, tmp_path):
-    """The jit path (compiled derivative blocks, cached by a hash of their source) solves the
-    same NLP: the same iterates up to round-off, so the same optimum to
-    the solver tolerance; a second plan with other waypoints of the same robot and grid reuses
-    the cached libraries instead of compiling again."""
+def test_compiled_cached_derivatives_give_the_same_plan(robot, waypoints, solved, tmp_path,
+                                                       monkeypatch):
+    """The jit path (compiled derivative blocks, cached by a hash of their source, each block
+    recorded by a hash of its constraint function) solves the same NLP: the same iterates up
+    to round-off, so the same optimum to the solver tolerance; a second plan with other
+    waypoints of the same robot and grid loads every block from its record (no symbolic
+    derivatives built, nothing compiled or written); with the libraries gone, the records
+    are not trusted and the plan is compiled again, with the same result."""
+    import planners.trajectory.nlp_blocks as nlp_blocks
+
     first = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=True,
                               jit_cache=tmp_path)
-    libraries = sorted(tmp_path.iterdir())
-    assert libraries and {p.suffix for p in libraries} == {".so", ".sha256"}
+    files = sorted(tmp_path.iterdir())
+    assert files and {p.suffix for p in files} == {".so", ".sha256", ".npz"}
     assert first.speed_mps == pytest.approx(solved.speed_mps, rel=1e-6)
     np.testing.assert_allclose(first.q_grid, solved.q_grid, atol=1e-6)
-    stamps = [p.stat().st_mtime_ns for p in libraries]
+    stamps = [p.stat().st_mtime_ns for p in files]
+    built = []
+    real = nlp_blocks._derivative_functions
+    monkeypatch.setattr(nlp_blocks, "_derivative_functions",
+                        lambda block: built.append(block.name) or real(block))
     other = waypoints.copy()
     other[1:-1] += 0.01  # other waypoints, same robot and grid: same compiled code
     plan_time_optimal(robot, other, intervals_per_stage=N_INTERVALS, jit=True, jit_cache=tmp_path)
-    assert sorted(tmp_path.iterdir()) == libraries
-    assert [p.stat().st_mtime_ns for p in libraries] == stamps
+    assert built == []
+    assert sorted(tmp_path.iterdir()) == files
+    assert [p.stat().st_mtime_ns for p in files] == stamps
+    for library in tmp_path.glob("*.so"):
+        library.unlink()
+    again = plan_time_optimal(robot, waypoints, intervals_per_stage=N_INTERVALS, jit=True,
+                              jit_cache=tmp_path)
+    assert built and again.speed_mps == pytest.approx(first.speed_mps, rel=1e-9)
 
 
 @pytest.mark.skipif(not compiler_available(), reason="no C compiler")
@@ -295,8 +310,8 @@ def test_automatic_jit_compiles_small_grids_only_with_the_cache(robot, waypoints
     import planners.trajectory.nlp_blocks as nlp_blocks
 
     compiled = []
-    real = nlp_blocks._compile
-    monkeypatch.setattr(nlp_blocks, "_compile",
+    real = nlp_blocks._compile_libraries
+    monkeypatch.setattr(nlp_blocks, "_compile_libraries",
                         lambda functions, cache_dir=None: compiled.append(cache_dir)
                         or real(functions, cache_dir))
     options = dict(intervals_per_stage=N_INTERVALS, max_iterations=1, require_success=False)

@@ -10,7 +10,10 @@ same exact first and second derivatives, at a fraction of the cost.
 Optional: the per-block derivative functions can be compiled with the system C compiler, and
 the compiled libraries kept in a cache directory keyed by a hash of their C source (the source
 depends on the robot and the block structure, not on the waypoints or bounds: those are
-parameters), so that only the first problem of a kind pays the compile time.
+parameters), so that only the first problem of a kind pays the compile time. Each block also
+gets a record there, keyed by a hash of its own constraint function (its derivatives follow
+from it), naming its compiled functions and their sparsity: a block met before is loaded
+without building its symbolic derivatives or generating their C source again.
 """
 
 from __future__ import annotations
@@ -104,11 +107,7 @@ def assemble_nlp(
     lam_g = ca.MX.sym("lam_g", n_g)
     g_parts, j_vals, j_rows, j_cols, h_vals, h_rows, h_cols, groups = [], [], [], [], [], [], [], []
     lbg, ubg, row = [], [], 0
-    derivatives = [_derivative_functions(block) for block in blocks]
-    if jit:
-        compiled = iter(_compile([f for d in derivatives for f in (d.jac, d.hess)], cache_dir))
-        derivatives = [_Derivatives(d.value, next(compiled), next(compiled), d.jac_pattern,
-                                    d.hess_pattern) for d in derivatives]
+    derivatives = _block_derivatives(blocks, jit, cache_dir)
     for block, d in zip(blocks, derivatives, strict=True):
         f_val, f_jac, f_hess = d.value, d.jac, d.hess
         n_l, m, items = block.var_index.shape[0], block.rows_per_item, block.items
@@ -161,6 +160,78 @@ class _Derivatives:
     hess_pattern: tuple[np.ndarray, np.ndarray]
 
 
+def _block_derivatives(blocks: list[ConstraintBlock], jit: bool,
+                       cache_dir: str | Path | None) -> list[_Derivatives]:
+    """Each block's derivative functions: from its cache record where one is intact (jit with
+    ``cache_dir``), else built, compiled (``jit``) and recorded."""
+    keys = [_block_key(b) for b in blocks] if jit and cache_dir is not None else None
+    out: list[_Derivatives | None] = [None] * len(blocks)
+    if keys is not None:
+        out = [_load_record(Path(cache_dir), key, b) for key, b in zip(keys, blocks, strict=True)]
+    todo = [i for i, d in enumerate(out) if d is None]
+    built = [_derivative_functions(blocks[i]) for i in todo]
+    if jit and built:
+        libraries = _compile_libraries([f for d in built for f in (d.jac, d.hess)], cache_dir)
+        for k, (i, d) in enumerate(zip(todo, built, strict=True)):
+            (jac, jac_library), (hess, hess_library) = libraries[2 * k], libraries[2 * k + 1]
+            out[i] = _Derivatives(d.value, jac, hess, d.jac_pattern, d.hess_pattern)
+            if keys is not None:
+                _store_record(Path(cache_dir), keys[i], (jac_library, hess_library), out[i])
+    else:
+        for i, d in zip(todo, built, strict=True):
+            out[i] = d
+    return out  # type: ignore[return-value]
+
+
+def _block_key(block: ConstraintBlock) -> str:
+    """Hash of a block's constraint function (its derivatives and their code follow from it),
+    the CasADi version and the compiler settings."""
+    text = "\n".join([block.function.serialize(), ca.__version__, *_COMPILE_FLAGS])
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _record_path(cache: Path, key: str) -> Path:
+    return cache / f"nlp_block_{key}_v2.npz"
+
+
+def _load_record(cache: Path, key: str, block: ConstraintBlock) -> _Derivatives | None:
+    """The block's derivatives from its record and intact library; ``None`` if either is
+    missing or damaged."""
+    try:
+        with np.load(_record_path(cache, key), allow_pickle=False) as record:
+            libraries = [Path(str(p)) for p in record["libraries"]]
+            names = [str(n) for n in record["names"]]
+            patterns = [record[k].astype(int) for k in ("jac_r", "jac_c", "hess_r", "hess_c")]
+    except (OSError, KeyError, ValueError):
+        return None
+    if any(lib.parent != cache or not _intact(lib) for lib in libraries):
+        return None
+    loc = ca.SX.sym("l", block.var_index.shape[0])
+    par = ca.SX.sym("par", block.params.shape[0])
+    value = ca.Function(f"{block.function.name()}_g", [loc, par], [block.function(loc, par)])
+    return _Derivatives(value, ca.external(names[0], str(libraries[0])),
+                        ca.external(names[1], str(libraries[1])), (patterns[0], patterns[1]),
+                        (patterns[2], patterns[3]))
+
+
+def _store_record(cache: Path, key: str, libraries: tuple[str, str], d: _Derivatives) -> None:
+    """Write a block's record: the libraries of its Jacobian and Hessian, their names and
+    sparsity (atomically: a temporary name, then a rename); skipped where a library is not
+    in the cache (not writable)."""
+    if any(Path(lib).parent != cache for lib in libraries):
+        return
+    target = _record_path(cache, key)
+    partial = target.with_name(f"{target.stem}.{os.getpid()}.tmp.npz")
+    try:
+        np.savez(partial, libraries=np.array(libraries), names=np.array([d.jac.name(),
+                                                                      d.hess.name()]),
+                 jac_r=d.jac_pattern[0], jac_c=d.jac_pattern[1], hess_r=d.hess_pattern[0],
+                 hess_c=d.hess_pattern[1])
+        os.replace(partial, target)
+    except OSError:
+        return
+
+
 def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
     loc, par = ca.SX.sym("l", block.var_index.shape[0]), ca.SX.sym("par", block.params.shape[0])
     lam = ca.SX.sym("lam", block.rows_per_item)
@@ -190,6 +261,12 @@ def _compile(functions: list[ca.Function], cache_dir: str | Path | None = None
     """``functions`` compiled (``_COMPILE_FLAGS``) in two C files built in parallel, loaded
     with ``casadi.external``; with ``cache_dir`` each library is first looked up there by a
     hash of its source, compiler and flags, and stored there once compiled."""
+    return [f for f, _ in _compile_libraries(functions, cache_dir)]
+
+
+def _compile_libraries(functions: list[ca.Function], cache_dir: str | Path | None = None
+                       ) -> list[tuple[ca.Function, str]]:
+    """``_compile``, each function with the path of the library it was loaded from."""
     compiler = next(shutil.which(cc) for cc in ("gcc", "cc", "clang") if shutil.which(cc))
     flags = list(_COMPILE_FLAGS)
     order = sorted(range(len(functions)), key=lambda i: -functions[i].n_instructions())
@@ -200,7 +277,7 @@ def _compile(functions: list[ca.Function], cache_dir: str | Path | None = None
         files[k].append(i)
         load[k] += functions[i].n_instructions()
     cache = Path(cache_dir) if cache_dir is not None else None
-    out: list[ca.Function | None] = [None] * len(functions)
+    out: list[tuple[ca.Function, str] | None] = [None] * len(functions)
     with tempfile.TemporaryDirectory() as folder:
         jobs = []
         for k, members in enumerate(f for f in files if f):
@@ -227,7 +304,7 @@ def _compile(functions: list[ca.Function], cache_dir: str | Path | None = None
                 if cached is not None:
                     library = _store(Path(library), cached)
             for i in members:
-                out[i] = ca.external(functions[i].name(), library)
+                out[i] = (ca.external(functions[i].name(), library), library)
     return out  # type: ignore[return-value]
 
 

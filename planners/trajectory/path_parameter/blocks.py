@@ -15,10 +15,7 @@ Hermite polynomial of (q, q') at its two knots (q'' linear in s):
 - path tolerance and curvature at knots and midpoints (curvature κ = ‖p' × p''‖ / ‖p'‖³
   with p' = J_v q', p'' = J_v q'' + J̇_v q' in s).
 
-Ramps (first and last stage) are the time-domain Hermite–Simpson stages of
-``plan_time_optimal`` (eq. 3 defects, torque, speed ≤ v_d, tube, q̈ between knots,
-curvature); the junction rows tie a ramp's end node to the interior's end knot:
-q̇ w = q', q̈ w² = q''.
+The ramps' blocks (first and last stage) are ``planners.trajectory.path_parameter.ramp``'s.
 """
 
 from __future__ import annotations
@@ -26,14 +23,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from planners.trajectory import hermite_simpson_cubic
-from planners.trajectory.collocation import acceleration_between_knots
 from planners.trajectory.dynamics import CasadiDynamics
 from planners.trajectory.nlp_blocks import ConstraintBlock
-from planners.trajectory.path_parameter.layout import DT_REF_S
 
 _VELOCITY_SAMPLES = (0.0, 0.25, 0.5, 0.75)  # interior |q'| rows in each interval (τ / h)
-_TUBE_SAMPLES = (0.25, 0.75)  # ramp tube rows between a grid point and the midpoint (τ / h)
 # the speed at interval midpoints within ±SPEED_BAND of v_d (an equality there would be
 # nearly implied by the knots' on short intervals: a near-singular Jacobian)
 SPEED_BAND = 0.005
@@ -93,13 +86,24 @@ def _point_rows(dyn: CasadiDynamics, q, qs, qss, tube_par, kappa_sq, inv_v2, cur
     return rows
 
 
-def interior_blocks(dyn: CasadiDynamics, layout, tube_par: tuple[np.ndarray, np.ndarray],
+QUARTER_POINTS = (0.25, 0.75)  # interior tube rows between a knot and the midpoint (τ / h)
+
+
+def hermite_q(q0, d0, q1, d1, h, f):
+    """q at τ = f h of the cubic Hermite polynomial of (q, q') at both ends of [0, h]."""
+    return ((2 * f**3 - 3 * f**2 + 1) * q0 + (f**3 - 2 * f**2 + f) * h * d0
+            + (3 * f**2 - 2 * f**3) * q1 + (f**3 - f**2) * h * d1)
+
+
+def interior_blocks(dyn: CasadiDynamics, layout,
+                    tube_par: tuple[np.ndarray, np.ndarray, np.ndarray],
                     kappa_sq: np.ndarray, acceleration_limits: np.ndarray,
                     velocity_limits: np.ndarray, v_ref: float,
                     free: tuple[np.ndarray, np.ndarray] | None = None) -> list[ConstraintBlock]:
     """The interior's blocks, in τ = s / ``v_ref`` [s] (knot variables q, q_τ = q' v_ref,
     q_ττ = q'' v_ref²: the units of q̇ and q̈). ``tube_par``: (16, K) at knots, (16, K-1) at
-    midpoints; ``kappa_sq``: (K-1,) κ_max² per interval [1/m²] (inf: no curvature rows).
+    midpoints, (32, K-1) at ``QUARTER_POINTS`` (the tube bulges between sparser rows);
+    ``kappa_sq``: (K-1,) κ_max² per interval [1/m²] (inf: no curvature rows).
     ``free``: the indices of the knots (K,) and knot intervals (K-1,) that get rows (the
     others belong to a held part of the path, whose variables are bounded to their values);
     ``None``: all."""
@@ -136,6 +140,17 @@ def interior_blocks(dyn: CasadiDynamics, layout, tube_par: tuple[np.ndarray, np.
                              params[:, interval_free],
                              np.r_[band[0], low[1:]][:, None],
                              np.r_[band[1], high[1:]][:, None]))
+    loc, par = ca.SX.sym("l", 4 * n), ca.SX.sym("par", 1 + 2 * TUBE_PARAMS)  # q, q' at k, k+1
+    q0, d0, q1, d1 = ca.vertsplit(loc, list(range(0, 4 * n + 1, n)))
+    rows = [tube_expr(dyn.tcp(hermite_q(q0, d0, q1, d1, par[0], f), ca.SX.zeros(n))[0],
+                      par[1 + i * TUBE_PARAMS:1 + (i + 1) * TUBE_PARAMS])
+            for i, f in enumerate(QUARTER_POINTS)]
+    var = np.vstack([layout.knot_q[:, :-1], layout.knot_qs[:, :-1], layout.knot_q[:, 1:],
+                     layout.knot_qs[:, 1:]])
+    blocks.append(make_block("interior tube between knots and midpoints (h/4, 3h/4)",
+                             "pp_quarter", [loc, par], ca.vertcat(*rows),
+                             var[:, interval_free],
+                             np.vstack([h[None, :], tube_par[2]])[:, interval_free], -np.inf, 1.0))
     return blocks + _interior_limit_blocks(layout, h, acceleration_limits, velocity_limits,
                                            knot_free, interval_free)
 
@@ -189,159 +204,3 @@ def _interior_limit_blocks(layout, h: np.ndarray, acceleration_limits: np.ndarra
                              [loc, ca.SX.sym("par", 0)], rows, var, np.zeros((0, 1)),
                              -np.inf, 0.0))
     return blocks
-
-
-def _ramp_points(layout, ramp: int) -> tuple[np.ndarray, np.ndarray]:
-    """Column masks of ramp ``ramp``'s grid (n_r + 1,): the rest node and the junction node."""
-    cols = layout.ramp_grid[ramp].shape[1]
-    rest, junction = np.zeros(cols, dtype=bool), np.zeros(cols, dtype=bool)
-    rest[0 if ramp == 0 else -1] = True
-    junction[-1 if ramp == 0 else 0] = True
-    return rest, junction
-
-
-def ramp_blocks(dyn: CasadiDynamics, layout, tube_par: np.ndarray, tube_between: np.ndarray,
-                kappa: tuple[float, float], tau_limit: np.ndarray, effort: np.ndarray,
-                acceleration_limits: np.ndarray, speed_scale_mps: float,
-                curvature_speed_mps: np.ndarray) -> list[ConstraintBlock]:
-    """Time-domain blocks of both ramps (as ``plan_time_optimal``'s end stages).
-    ``tube_par``: (16, P) at the ramps' free grid points then midpoints, in the order of
-    ``ramp_tube_points``; ``tube_between``: (32, 2 n_r) per interval (``ramp_intervals``);
-    ``kappa``: κ_max [1/m] of each ramp (inf: none); ``curvature_speed_mps``: (P,) the speed
-    that scales each curvature row."""
-    n, nz = layout.n_joints, 3 * layout.n_joints
-    grid, mid = layout.ramp_grid, layout.ramp_mid
-    no_par = np.zeros((0, 1))
-    par0 = ca.SX.sym("par", 0)
-    # eq. 3 Simpson defect + Hermite midpoint; X = [q; q̇], F = [q̇; q̈]
-    loc = ca.SX.sym("l", 3 * nz + 1)
-    zk, zm, zk1, h = loc[:nz], loc[nz:2 * nz], loc[2 * nz:3 * nz], DT_REF_S * loc[3 * nz]
-    simpson = zk1[:2 * n] - zk[:2 * n] - h / 6.0 * (zk[n:] + 4.0 * zm[n:] + zk1[n:])
-    hermite_mid = zm[:2 * n] - 0.5 * (zk[:2 * n] + zk1[:2 * n]) - h / 8.0 * (zk[n:] - zk1[n:])
-    var = ramp_intervals(layout)
-    blocks = [make_block("ramp collocation defect (Simpson eq. 3 / Hermite midpoint)",
-                         "pp_ramp_defect", [loc, par0], ca.vertcat(simpson, hermite_mid), var,
-                         no_par, 0.0, 0.0)]
-    z = ca.SX.sym("z", nz)
-    points = np.hstack([grid[0], mid[0], grid[1], mid[1]])
-    lim = (tau_limit / effort)[:, None]
-    blocks.append(make_block("ramp torque bound (eq. 10, u / effort)", "pp_ramp_torque",
-                             [z, par0], dyn.rnea(z[:n], z[n:2 * n], z[2 * n:]) / effort,
-                             points, no_par, -lim, lim))
-    loc, par1 = ca.SX.sym("l", 2 * n + 1), ca.SX.sym("par", 1)  # q, q̇, u; 1 / v_ref²
-    speed = ca.sumsqr(dyn.tcp(loc[:n], loc[n:2 * n])[2]) * loc[2 * n] ** 2 * par1[0] - 1.0
-    free = [~np.logical_or(*_ramp_points(layout, r)) for r in range(2)]
-    var = np.hstack([np.vstack([grid[r][:2 * n, free[r]],
-                                np.full((1, int(free[r].sum())), layout.u)]) for r in range(2)])
-    blocks.append(make_block("ramp tool speed <= v_d (end stages)", "pp_ramp_speed",
-                             [loc, par1], speed, var, np.full((1, 1), 1.0 / speed_scale_mps**2),
-                             -np.inf, 0.0))
-    q, par = ca.SX.sym("q", n), ca.SX.sym("par", TUBE_PARAMS)
-    blocks.append(make_block("ramp path tolerance", "pp_ramp_tube", [q, par],
-                             tube_expr(dyn.tcp(q, ca.SX.zeros(n))[0], par),
-                             ramp_tube_points(layout)[:n], tube_par, -np.inf, 1.0))
-    blocks.append(_ramp_acceleration_block(layout, acceleration_limits))
-    blocks += _ramp_between_blocks(dyn, layout, tube_between, speed_scale_mps)
-    if np.all(np.isfinite(kappa)):
-        blocks.append(_ramp_curvature_block(dyn, layout, kappa, curvature_speed_mps))
-    return blocks
-
-
-def ramp_intervals(layout) -> np.ndarray:
-    """(9n + 1, 2 n_r) ramp interval locals: z_k, z_{k+½}, z_{k+1}, Δt (ramp 0, then 1)."""
-    grid, mid = layout.ramp_grid, layout.ramp_mid
-    return np.hstack([np.vstack([grid[r][:, :-1], mid[r], grid[r][:, 1:],
-                                 np.full((1, mid[r].shape[1]), layout.ramp_dt[r])])
-                      for r in range(2)])
-
-
-def ramp_between_q(z_k, z_m, z_k1, h, n: int) -> list:
-    """q at τ = ``_TUBE_SAMPLES`` h of eq. 12 (q from q̇ at k, k+½, k+1); arithmetic only."""
-    return [hermite_simpson_cubic(z_k[:n], z_k[n:2 * n], z_m[n:2 * n], z_k1[n:2 * n], h,
-                                  f * h)[0] for f in _TUBE_SAMPLES]
-
-
-def _ramp_between_blocks(dyn: CasadiDynamics, layout, tube_between: np.ndarray,
-                         speed_scale_mps: float) -> list[ConstraintBlock]:
-    """Ramp tube rows between the knots (``_TUBE_SAMPLES``; ``tube_between``:
-    (32, 2 n_r)), and a monotone tool speed: non-decreasing on the first stage,
-    non-increasing on the last (‖J_v q̇‖² at consecutive grid points, scaled by
-    1 / v_scale²)."""
-    n, nz = layout.n_joints, 3 * layout.n_joints
-    loc = ca.SX.sym("l", 3 * nz + 1)
-    par = ca.SX.sym("par", 2 * TUBE_PARAMS)
-    zk, zm, zk1, h = loc[:nz], loc[nz:2 * nz], loc[2 * nz:3 * nz], DT_REF_S * loc[3 * nz]
-    rows = [tube_expr(dyn.tcp(q, ca.SX.zeros(n))[0], par[i * TUBE_PARAMS:(i + 1) * TUBE_PARAMS])
-            for i, q in enumerate(ramp_between_q(zk, zm, zk1, h, n))]
-    blocks = [make_block("ramp path tolerance between knots (eq. 12 at h/4, 3h/4)",
-                         "pp_ramp_tube_between", [loc, par], ca.vertcat(*rows),
-                         ramp_intervals(layout), tube_between, -np.inf, 1.0)]
-    loc, par = ca.SX.sym("l", 4 * n), ca.SX.sym("par", 1)  # q, q̇ at k and k+1; sign
-    rise = (ca.sumsqr(dyn.tcp(loc[2 * n:3 * n], loc[3 * n:])[2])
-            - ca.sumsqr(dyn.tcp(loc[:n], loc[n:2 * n])[2])) * par[0] / speed_scale_mps**2
-    grid = layout.ramp_grid
-    var = np.hstack([np.vstack([grid[r][:2 * n, :-1], grid[r][:2 * n, 1:]]) for r in range(2)])
-    m = grid[0].shape[1] - 1
-    sign = np.concatenate([np.ones(m), -np.ones(m)])[None, :]
-    blocks.append(make_block("ramp tool speed monotone (speed-up / slow-down stages)",
-                             "pp_ramp_monotone", [loc, par], rise, var, sign, 0.0, np.inf))
-    return blocks
-
-
-def ramp_tube_points(layout) -> np.ndarray:
-    """(3n, P) ramp points with tube rows: grid points but the two waypoint nodes of each
-    ramp, then all midpoints."""
-    grid, mid = layout.ramp_grid, layout.ramp_mid
-    free = [~np.logical_or(*_ramp_points(layout, r)) for r in range(2)]
-    return np.hstack([grid[0][:, free[0]], grid[1][:, free[1]], mid[0], mid[1]])
-
-
-def ramp_tube_stage(layout) -> np.ndarray:
-    """(P,) 0 (first stage) or 1 (last stage) for each of ``ramp_tube_points``."""
-    n_free = layout.ramp_grid[0].shape[1] - 2
-    n_mid = layout.ramp_mid[0].shape[1]
-    return np.concatenate([np.zeros(n_free), np.ones(n_free), np.zeros(n_mid),
-                           np.ones(n_mid)]).astype(int)
-
-
-def _ramp_acceleration_block(layout, acceleration_limits: np.ndarray) -> ConstraintBlock:
-    """q̈ between the ramp knots: the quadratic through q̈_k, q̈_{k+½}, q̈_{k+1} (eq. 12) at
-    τ = h/6, h/3, 2h/3, 5h/6 within ±q̈_max (with the knots: |q̈| ≤ (1 + 1/24) q̈_max)."""
-    n = layout.n_joints
-    loc, rows, limit = acceleration_between_knots(acceleration_limits)
-    grid, mid = layout.ramp_grid, layout.ramp_mid
-    var = np.hstack([np.vstack([grid[r][2 * n:, :-1], mid[r][2 * n:], grid[r][2 * n:, 1:]])
-                     for r in range(2)])
-    return make_block("ramp acceleration between knots (eq. 12 at h/6 ... 5h/6)",
-                      "pp_ramp_accel_between", [loc, ca.SX.sym("par", 0)], rows,
-                      var, np.zeros((0, 1)), -limit, limit)
-
-
-def _ramp_curvature_block(dyn: CasadiDynamics, layout, kappa: tuple[float, float],
-                          speed_mps: np.ndarray) -> ConstraintBlock:
-    """‖v × a‖² ≤ κ_max² ‖v‖⁶ at the ramps' grid points (but the rest and junction nodes) and
-    midpoints, each scaled by 1 / (κ_max² v_p⁶), v_p its ``speed_mps``."""
-    n = layout.n_joints
-    z, par = ca.SX.sym("z", 3 * n), ca.SX.sym("par", 2)
-    v = dyn.tcp(z[:n], z[n:2 * n])[2]
-    a = dyn.tcp_acceleration(z[:n], z[n:2 * n], z[2 * n:])
-    expr = (ca.sumsqr(ca.cross(v, a)) - par[0] * ca.sumsqr(v) ** 3) * par[1]
-    points = ramp_tube_points(layout)
-    k = np.asarray(kappa, dtype=float)[ramp_tube_stage(layout)]
-    params = np.vstack([k**2, 1.0 / (k**2 * speed_mps**6)])
-    return make_block("ramp path curvature (|v x a| <= kappa_max |v|^3)", "pp_ramp_curvature",
-                      [z, par], expr, points, params, -np.inf, 0.0)
-
-
-def junction_blocks(layout) -> list[ConstraintBlock]:
-    """Ramp ↔ interior at waypoints 1 and N−1: q̇ w = q', q̈ w² = q'' (q is the fixed
-    waypoint in both)."""
-    n = layout.n_joints
-    loc = ca.SX.sym("l", 4 * n + 1)  # ramp q̇, q̈; knot q', q''; w
-    qd, qdd, qs, qss, w = ca.vertsplit(loc, [0, n, 2 * n, 3 * n, 4 * n, 4 * n + 1])
-    rows = ca.vertcat(qd * w - qs, qdd * w**2 - qss)
-    cols = [np.concatenate([node[n:], layout.knot_qs[:, k], layout.knot_qss[:, k], [layout.u]])
-            for node, k in ((layout.ramp_grid[0][:, -1], 0), (layout.ramp_grid[1][:, 0], -1))]
-    return [make_block("junction ramp / interior (qd w = q', qdd w^2 = q'')", "pp_junction",
-                       [loc, ca.SX.sym("par", 0)], rows, np.stack(cols, axis=1),
-                       np.zeros((0, 1)), 0.0, 0.0)]

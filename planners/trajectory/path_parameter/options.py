@@ -22,8 +22,10 @@ class PathParameterOptions:
     Attributes:
         intervals_per_stage: cubic-spline intervals of the joint path q(s) on each
             constant-speed (interior) stage, s the tool's arc length [m].
-        ramp_intervals: Hermite–Simpson time intervals on each of the two ramp stages (the
-            first and last stage, rest ↔ v_d).
+        ramp_intervals: Hermite–Simpson time intervals of the time law on each of the two
+            ramp stages (the first and last stage, rest ↔ v_d).
+        ramp_degree: degree of each ramp's joint path, a Bézier curve in the ramp parameter
+            (≥ 4: the rest waypoint, the junction's q, q', q'' and one free control point).
         torque_fraction: usable share of the URDF effort limits.
         path_tolerance_m: TCP distance allowed from the waypoint curve [m] (knots and
             midpoints).
@@ -50,6 +52,7 @@ class PathParameterOptions:
 
     intervals_per_stage: int = 4
     ramp_intervals: int = 10
+    ramp_degree: int = 7
     torque_fraction: float = 0.7
     path_tolerance_m: float = 1e-3
     curvature_bound: CurvatureBound | None = field(default_factory=_default_curvature)
@@ -63,10 +66,11 @@ class PathParameterOptions:
     verbose: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("intervals_per_stage", "ramp_intervals", "max_iterations"):
+        for name, low in (("intervals_per_stage", 1), ("ramp_intervals", 1),
+                          ("ramp_degree", 4), ("max_iterations", 1)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise PlanningError(f"PathParameterOptions.{name} must be an int >= 1, "
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise PlanningError(f"PathParameterOptions.{name} must be an int >= {low}, "
                                     f"got {value!r}")
         for name, high in (("torque_fraction", 1.0), ("path_tolerance_m", np.inf),
                            ("tolerance", 1.0)):

@@ -11,8 +11,9 @@ q̇ = q' v_d, q̈ = q'' v_d². Constant speed is ‖J_v q'‖ = 1, the accelerat
 |q''_j| v_d² ≤ q̈_max,j, and time leaves the interior: its only time variable is v_d. The
 variables are scaled to τ = s / v_ref (v_ref the initial guess's speed): q_τ = q' v_ref,
 q_ττ = q'' v_ref², u = v_ref / v_d, so q̇ = q_τ / u, q̈ = q_ττ / u². The ramps (rest ↔ v_d)
-keep the time-domain Hermite–Simpson stages of ``plan_time_optimal`` (with a monotone tool
-speed), joined to the interior at waypoints 1 and N−1 by q̇ u = q_τ, q̈ u² = q_ττ.
+are a path and a time law each (``planners.trajectory.path_parameter.ramp``): a Bézier joint
+path in a ramp parameter σ, C² with the interior at waypoints 1 and N−1, its tube and
+curvature rows rows of the path alone, and σ(t) a quintic spline from rest.
 Objective (eq. 11): T_f = (L_interior / v_ref) u + Σ_ramps n_r Δt_r, plus a small convex
 tie-breaker (``PathParameterOptions.smoothing``). IPOPT (MUMPS) with the exact derivatives
 of ``planners.trajectory.nlp_blocks``.
@@ -47,18 +48,15 @@ from planners.trajectory.collocation import IpoptProgressCallback, validate_wayp
 from planners.trajectory.dynamics import CasadiDynamics, build_dynamics
 from planners.trajectory.nlp_blocks import assemble_nlp, compiler_available, default_cache_dir
 from planners.trajectory.path_parameter.blocks import (
+    QUARTER_POINTS,
     SPEED_BAND,
+    hermite_q,
     interior_blocks,
-    junction_blocks,
-    ramp_between_q,
-    ramp_blocks,
-    ramp_intervals,
-    ramp_tube_points,
-    ramp_tube_stage,
 )
 from planners.trajectory.path_parameter.guess import ArcLengthGuess, arc_length_guess, ramp_law
 from planners.trajectory.path_parameter.layout import DT_REF_S, Layout, make_layout
 from planners.trajectory.path_parameter.options import PathParameterOptions
+from planners.trajectory.path_parameter.ramp import bezier, geometry_sigma, ramp_blocks
 from planners.trajectory.path_parameter.unpack import unpack_trajectory
 from planners.worker_pool import interruptible
 
@@ -66,7 +64,7 @@ _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _SIGMA_RANGE = (-0.5, 1.5)  # foot-point range on a stage's curve piece (extrapolated)
 _GUESS_MARGIN = 0.9  # the guess's v_d: this share of the largest its fixed path allows
 _U_BOUNDS = (1e-3, 1e3)  # bounds on u = v_ref / v_d
-_CURVATURE_SCALE = 1.0  # ramp curvature rows scaled by max(guess speed, this × v0)
+_RAMP_PATH_SAMPLES = 24  # tube and curvature rows per ramp path (fixed σ)
 _TUBE_MARGIN = 0.985  # the tube rows hold this share of the tolerance (between them it bulges)
 _HELD_SAMPLES = 8  # samples per knot interval of the checks of the held interior path
 # the interior is held only where it has more than this many times ``free_interior_stages``
@@ -279,7 +277,8 @@ def _held_stage_speed_bounds(problem: _Problem, x0: np.ndarray, v0: float) -> np
 def _smoothing_matrix(problem: _Problem, x0: np.ndarray, v0: float) -> sparse.csr_matrix:
     """A with ‖A x‖² = ε T_0 (R_interior + R_ramps): R_interior = Σ_k (h_k / L) Σ_j
     (q_ττ,kj / q̈_max,j)² (q_ττ: q̈ at v_ref, h_k the knot's share of the interior length L),
-    R_ramps the mean over ramp grid points of Σ_j (q̈_j / q̈_max,j)²
+    R_ramps the mean over the ramp paths' second differences Δ²P of
+    Σ_j (d (d − 1) Δ²P_j (v_ref / l)² / q̈_max,j)² (≈ q̈ of the path's curvature at v_ref)
     (ε = ``options.smoothing``, T_0 the guess's T_f). A strictly convex tie-breaker: minimum
     time alone leaves the joint path free wherever no limit binds."""
     layout, opts = problem.layout, problem.options
@@ -296,13 +295,19 @@ def _smoothing_matrix(problem: _Problem, x0: np.ndarray, v0: float) -> sparse.cs
         cols.append(layout.knot_qss[j])
         vals.append(np.sqrt(scale * knot_weight / weights.sum()) / acc[j])
     base = n * k
-    ramp_qdd = np.hstack([layout.ramp_grid[r][2 * n:] for r in range(2)])  # (n, P)
-    c = np.sqrt(scale / ramp_qdd.shape[1]) / acc
-    rows.append(base + np.arange(ramp_qdd.size))
-    cols.append(ramp_qdd.ravel())
-    vals.append(np.repeat(c, ramp_qdd.shape[1]))
+    d = layout.ramp_control[0].shape[1] - 1
+    for r in range(2):  # Q'' σ̇² ≈ d (d − 1) Δ²P (v_ref / l)², mean over the Δ²P of both ramps
+        length = problem.stage_lengths_m[0 if r == 0 else -1]
+        c = np.sqrt(scale / (2 * (d - 1))) * d * (d - 1) * (v0 / length) ** 2 / acc
+        control = layout.ramp_control[r]
+        for i in range(d - 1):
+            for j in range(n):
+                rows.append(np.full(3, base + j))
+                cols.append(control[j, i:i + 3])
+                vals.append(c[j] * np.array([1.0, -2.0, 1.0]))
+            base += n
     return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=(base + ramp_qdd.size, layout.n_variables))
+                             shape=(base, layout.n_variables))
 
 
 def _with_smoothing(nlp, a: sparse.csr_matrix) -> tuple[dict, dict]:
@@ -364,7 +369,7 @@ def _make_problem(robot: RobotModel, waypoints_q: np.ndarray,
     lengths = piece_arc_lengths(curve)
     waypoint_s = np.concatenate([[0.0], np.cumsum(lengths)])
     layout = make_layout(robot.nq, waypoint_s, options.intervals_per_stage,
-                         options.ramp_intervals)
+                         options.ramp_intervals, options.ramp_degree)
     return _Problem(robot, dyn, waypoints, curve, layout, lengths, tau_max, options)
 
 
@@ -395,14 +400,40 @@ def _initial_point(problem: _Problem, knot_spline: bool) -> tuple[np.ndarray, fl
     x0[layout.knot_qss] = v0**2 * spline(s, 2).T
     m = problem.options.ramp_intervals
     for r in range(2):
-        x0[layout.ramp_grid[r]] = _ramp_states(guess, problem.stage_lengths_m, r,
-                                               np.arange(m + 1) / m, v0)
-        x0[layout.ramp_mid[r]] = _ramp_states(guess, problem.stage_lengths_m, r,
-                                              (np.arange(m) + 0.5) / m, v0)
         length = problem.stage_lengths_m[0 if r == 0 else -1]
-        x0[layout.ramp_dt[r]] = 2.0 * length / v0 / m / DT_REF_S  # T_r = 2 l / v
+        x0[layout.ramp_control[r]] = _ramp_control_guess(problem, guess, x0, v0, r)
+        duration = 2.0 * length / v0  # the ramp law's T = 2 l / v
+        f, d1, d2 = ramp_law(np.arange(m + 1) / m, True)
+        x0[layout.ramp_grid[r]] = np.vstack([f, d1 / duration, d2 / duration**2])  # σ, σ̇, σ̈
+        x0[layout.ramp_dt[r]] = duration / m / DT_REF_S
     x0[layout.u] = 1.0  # u = v_ref / v_d
     return x0, v0
+
+
+def _ramp_control_guess(problem: _Problem, guess: ArcLengthGuess, x0: np.ndarray, v0: float,
+                        ramp: int, samples: int = 41) -> np.ndarray:
+    """(n, d + 1) control points of ramp ``ramp``'s Bézier path: the waypoints at its ends,
+    P_{d−1} and P_{d−2} from ``x0``'s junction knot (q', q''), the others a least-squares fit
+    to the guess path on the stage (σ = 0 at rest)."""
+    layout, wp = problem.layout, problem.waypoints
+    d = layout.ramp_control[ramp].shape[1] - 1
+    length = problem.stage_lengths_m[0 if ramp == 0 else -1]
+    knot, sign = (0, 1.0) if ramp == 0 else (-1, -1.0)
+    scale = sign * length / v0  # Q' = ± l q' = ± (l / v_ref) q_τ, Q'' = l² q''
+    end_d, end_dd = scale * x0[layout.knot_qs[:, knot]], scale**2 * x0[layout.knot_qss[:, knot]]
+    control = np.zeros((problem.robot.nq, d + 1))
+    control[:, 0], control[:, d] = (wp[0], wp[1]) if ramp == 0 else (wp[-1], wp[-2])
+    control[:, d - 1] = control[:, d] - end_d / d
+    control[:, d - 2] = end_dd / (d * (d - 1)) + 2.0 * control[:, d - 1] - control[:, d]
+    sigma = np.linspace(0.0, 1.0, samples)
+    s = guess.waypoint_s[0] + sigma * length if ramp == 0 else \
+        guess.waypoint_s[-1] - sigma * length
+    basis = bezier(np.eye(d + 1), sigma)[0].T  # (samples, d + 1) Bernstein values
+    free = np.arange(1, d - 2)
+    fixed = np.setdiff1d(np.arange(d + 1), free)
+    target = guess.spline(s) - basis[:, fixed] @ control[:, fixed].T
+    control[:, free] = np.linalg.lstsq(basis[:, free], target, rcond=None)[0].T
+    return control
 
 
 def _knot_spline_guess(guess: ArcLengthGuess, layout: Layout) -> ArcLengthGuess:
@@ -435,7 +466,7 @@ def _blocks(problem: _Problem, x0: np.ndarray, v0: float,
     """All constraint blocks, tube foot points from the TCP positions of ``x0``; the
     interior's on the knots and intervals ``free`` (``interior_blocks``)."""
     layout, dyn, robot, curve = problem.layout, problem.dyn, problem.robot, problem.curve
-    n, opts = robot.nq, problem.options
+    opts = problem.options
     q_knot = x0[layout.knot_q]
     qm = 0.5 * (q_knot[:, :-1] + q_knot[:, 1:]) + layout.knot_h / v0 * (
         x0[layout.knot_qs][:, :-1] - x0[layout.knot_qs][:, 1:]) / 8.0
@@ -443,28 +474,25 @@ def _blocks(problem: _Problem, x0: np.ndarray, v0: float,
     last = len(problem.stage_lengths_m) - 1
     tube_knot = _tube_params(dyn, curve, q_knot, stage_knot, opts.path_tolerance_m, last)
     tube_mid = _tube_params(dyn, curve, qm, layout.knot_stage + 1, opts.path_tolerance_m, last)
-    ramp_stage = np.where(ramp_tube_stage(layout) == 0, 0, last)
-    z_ramp = x0[ramp_tube_points(layout)]
-    tube_ramp = _tube_params(dyn, curve, z_ramp[:n], ramp_stage, opts.path_tolerance_m, last)
-    z = x0[ramp_intervals(layout)]  # (9n + 1, 2 n_r)
-    nz = 3 * n
-    between = ramp_between_q(z[:nz], z[nz:2 * nz], z[2 * nz:3 * nz], DT_REF_S * z[3 * nz], n)
-    interval_stage = np.repeat([0, last], opts.ramp_intervals)
-    tube_between = np.vstack([_tube_params(dyn, curve, q, interval_stage,
-                                           opts.path_tolerance_m, last) for q in between])
-    ramp_speed = np.linalg.norm(np.asarray(dyn.tcp.map(z_ramp.shape[1])(
-        z_ramp[:n], z_ramp[n:2 * n])[2]), axis=0)
+    qs_knot = x0[layout.knot_qs]
+    tube_quarter = np.vstack([_tube_params(dyn, curve, hermite_q(
+        q_knot[:, :-1], qs_knot[:, :-1], q_knot[:, 1:], qs_knot[:, 1:], layout.knot_h / v0, f),
+        layout.knot_stage + 1, opts.path_tolerance_m, last) for f in QUARTER_POINTS])
+    sigma = geometry_sigma(_RAMP_PATH_SAMPLES)
+    tube_ramp = tuple(_tube_params(dyn, curve, bezier(x0[layout.ramp_control[r]], sigma)[0],
+                                   np.full(sigma.size, 0 if r == 0 else last),
+                                   opts.path_tolerance_m, last) for r in range(2))
     flags = np.ones(last + 1, dtype=bool)
     flags[[0, -1]] = False
     kappa = (opts.curvature_bound.per_stage(curve, flags) if opts.curvature_bound is not None
              else np.full(last + 1, np.inf))
-    return (interior_blocks(dyn, layout, (tube_knot, tube_mid),
+    return (interior_blocks(dyn, layout, (tube_knot, tube_mid, tube_quarter),
                             kappa[layout.knot_stage + 1] ** 2, robot.acceleration_limits,
                             robot.velocity_limits, v0, free)
-            + ramp_blocks(dyn, layout, tube_ramp, tube_between, (kappa[0], kappa[-1]),
-                          problem.tau_max, robot.effort_limits, robot.acceleration_limits, v0,
-                          np.maximum(ramp_speed, _CURVATURE_SCALE * v0))
-            + junction_blocks(layout))
+            + ramp_blocks(dyn, layout, tube_ramp, (kappa[0], kappa[-1]),
+                          (problem.stage_lengths_m[0], problem.stage_lengths_m[-1]),
+                          problem.tau_max, robot.effort_limits, robot.acceleration_limits,
+                          robot.velocity_limits, v0))
 
 
 def _tube_params(dyn: CasadiDynamics, curve: CubicSpline, q: np.ndarray, stage: np.ndarray,
@@ -496,20 +524,18 @@ def _bounds(problem: _Problem) -> tuple[np.ndarray, np.ndarray]:
     ubx[layout.knot_q] = robot.position_upper[:, None]
     lbx[layout.knot_q[:, layout.waypoint_knot]] = wp[1:-1].T
     ubx[layout.knot_q[:, layout.waypoint_knot]] = wp[1:-1].T
-    lower = np.concatenate([robot.position_lower, -robot.velocity_limits,
-                            -robot.acceleration_limits])
-    upper = np.concatenate([robot.position_upper, robot.velocity_limits,
-                            robot.acceleration_limits])
-    n = robot.nq
     for r in range(2):
-        for idx in (layout.ramp_grid[r], layout.ramp_mid[r]):
-            lbx[idx], ubx[idx] = lower[:, None], upper[:, None]
+        control = layout.ramp_control[r]  # the path lies in its control points' hull
+        lbx[control], ubx[control] = robot.position_lower[:, None], robot.position_upper[:, None]
+        rest, junction = (wp[0], wp[1]) if r == 0 else (wp[-1], wp[-2])
+        lbx[control[:, 0]] = ubx[control[:, 0]] = rest
+        lbx[control[:, -1]] = ubx[control[:, -1]] = junction
         grid = layout.ramp_grid[r]
-        rest, junction = (0, -1) if r == 0 else (-1, 0)
-        ends = (wp[0], wp[1]) if r == 0 else (wp[-1], wp[-2])
-        lbx[grid[:n, rest]] = ubx[grid[:n, rest]] = ends[0]
-        lbx[grid[:n, junction]] = ubx[grid[:n, junction]] = ends[1]
-        lbx[grid[n:, rest]] = ubx[grid[n:, rest]] = 0.0
+        lbx[grid[0]], ubx[grid[0]] = 0.0, 1.0  # σ
+        lbx[grid[1]] = 0.0  # σ̇ ≥ 0: the tool never goes back
+        lbx[grid[:, 0]] = ubx[grid[:, 0]] = 0.0  # rest (eq. 4): σ = σ̇ = σ̈ = 0
+        lbx[grid[0, -1]] = ubx[grid[0, -1]] = 1.0  # the junction, at constant speed: σ̈ = 0
+        lbx[grid[2, -1]] = ubx[grid[2, -1]] = 0.0
     lo, hi = problem.options.dt_bounds_s
     lbx[layout.ramp_dt], ubx[layout.ramp_dt] = lo / DT_REF_S, hi / DT_REF_S
     lbx[layout.u], ubx[layout.u] = _U_BOUNDS

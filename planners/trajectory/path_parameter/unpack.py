@@ -6,9 +6,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from planners.trajectory import OptimalTrajectory, SolverStats, distance_to_curve
+from planners.trajectory import (
+    OptimalTrajectory,
+    SolverStats,
+    distance_to_curve,
+)
 from planners.trajectory.path_parameter.layout import DT_REF_S
+from planners.trajectory.path_parameter.ramp import joint_motion, time_law
 
+# output grid intervals per time-law interval of a ramp: its q(t) = Q(σ(t)) is smooth, and
+# eq. 12 between output grid points reproduces it to O(h⁵) (a jump of that size at each)
+_RAMP_SUBDIVISION = 12
 _DENSE = 10  # dense samples per interval of the curvature and tube figures
 _CURVATURE_MIN_SPEED = 0.05  # curvature skips samples slower than this share of v_d
 
@@ -17,14 +25,15 @@ def unpack_trajectory(problem, x: np.ndarray, v_ref: float, status: str, iterati
                       solve_s: float, build_s: float, n_constraints: int,
                       solves: int = 1) -> OptimalTrajectory:
     """``problem`` (the planner's ``_Problem``) and its solution ``x`` (``v_ref`` [m/s] the
-    unit speed of τ): the ramps' grids in time and the interior knots at
-    t = t_1 + (s − s_1) / v_d, q̇ = q_τ / u, q̈ = q_ττ / u² (u = v_ref / v_d)."""
+    unit speed of τ): the ramps' grids in time (q = Q(σ), q̇ = Q' σ̇, q̈ = Q' σ̈ + Q'' σ̇²;
+    the last ramp's own time reversed) and the interior knots at t = t_1 + (s − s_1) / v_d,
+    q̇ = q_τ / u, q̈ = q_ττ / u² (u = v_ref / v_d)."""
     layout, dyn, n = problem.layout, problem.dyn, problem.robot.nq
     u = float(x[layout.u])
     w = u / v_ref  # 1 / v_d [s/m]
-    grid0, mid0 = x[layout.ramp_grid[0]], x[layout.ramp_mid[0]]
-    grid1, mid1 = x[layout.ramp_grid[1]], x[layout.ramp_mid[1]]
-    dt = DT_REF_S * x[layout.ramp_dt]
+    dt = DT_REF_S * x[layout.ramp_dt] / _RAMP_SUBDIVISION
+    grid0, mid0 = _ramp_states(x, layout, 0)
+    grid1, mid1 = (z[:, ::-1] for z in _ramp_states(x, layout, 1))
     q, qs, qss = x[layout.knot_q], x[layout.knot_qs], x[layout.knot_qss]
     h = layout.knot_h / v_ref  # knot intervals in τ = s / v_ref [s]
     qm = 0.5 * (q[:, :-1] + q[:, 1:]) + h * (qs[:, :-1] - qs[:, 1:]) / 8.0
@@ -34,7 +43,7 @@ def unpack_trajectory(problem, x: np.ndarray, v_ref: float, status: str, iterati
     interior_mid = np.vstack([qm, dm / u, am / u**2])
     z_grid = np.hstack([grid0[:, :-1], interior, grid1[:, 1:]]).T  # (K, 3n)
     z_mid = np.hstack([mid0, interior_mid, mid1]).T
-    m = problem.options.ramp_intervals
+    m = problem.options.ramp_intervals * _RAMP_SUBDIVISION
     t_ramp0 = dt[0] * np.arange(m)
     t_interior = m * dt[0] + (layout.knot_s - layout.knot_s[0]) * w
     t_ramp1 = t_interior[-1] + dt[1] * np.arange(1, m + 1)
@@ -64,6 +73,23 @@ def unpack_trajectory(problem, x: np.ndarray, v_ref: float, status: str, iterati
         stats=stats)
     deviation, kappa = _dense_figures(dyn, traj, problem.curve)
     return replace(traj, max_path_deviation_m=deviation, max_path_curvature_per_m=kappa)
+
+
+def _ramp_states(x: np.ndarray, layout, ramp: int) -> tuple[np.ndarray, np.ndarray]:
+    """(3n, m S + 1) and (3n, m S): q, q̇, q̈ of ramp ``ramp`` at the grid points and
+    midpoints of its time-law grid (m intervals) divided by S = ``_RAMP_SUBDIVISION``, in its
+    own time from rest (the last ramp's q̇ negated: its own time runs against the
+    trajectory's): samples of q(t) = Q(σ(t)) and its exact derivatives."""
+    grid = x[layout.ramp_grid[ramp]]
+    h = DT_REF_S * x[layout.ramp_dt[ramp]]
+    frac = np.arange(2 * _RAMP_SUBDIVISION) / (2 * _RAMP_SUBDIVISION)  # grid, mid, grid, …
+    law = [np.vstack(time_law(grid[:, k], grid[:, k + 1], h, frac))
+           for k in range(grid.shape[1] - 1)]
+    law.append(grid[:, -1:])
+    law = np.hstack(law)  # (3, 2 m S + 1): σ, σ̇, σ̈
+    q, qd, qdd = joint_motion(x[layout.ramp_control[ramp]], *law)
+    z = np.vstack([q, qd if ramp == 0 else -qd, qdd])
+    return z[:, ::2], z[:, 1::2]
 
 
 def _dense_figures(dyn, traj: OptimalTrajectory, curve) -> tuple[float, float]:
