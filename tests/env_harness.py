@@ -37,3 +37,21 @@ class SimpleTracker:
         J = robot.tcp_jacobian_world(q)
         qd = np.linalg.solve(J, np.concatenate([linear, angular]))
         return (qd / robot.velocity_limits).astype(np.float32)
+
+
+def reference_run_wrist_angles(env: SurfaceFinishEnv, seed: int = 0) -> tuple[list[float], dict]:
+    """Run the reference policy on ``env`` to the episode's end (then close it): the last
+    joint's angle [rad] after every step, and the last step's info."""
+    from baselines.policies import reference_policy
+
+    policy = reference_policy(env)
+    obs, _ = env.reset(seed=seed)
+    wrist, state, first = [], None, np.ones(1, dtype=bool)
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=first)
+        first[:] = False
+        obs, _, terminated, truncated, info = env.step(action)
+        wrist.append(float(env.data.qpos[5]))
+        if terminated or truncated:
+            env.close()
+            return wrist, info

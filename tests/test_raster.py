@@ -156,7 +156,8 @@ def test_the_run_turns_the_wrist_inside_its_limits(tmp_path):
     moves the last joint by whole turns to leave room. Checked in MuJoCo on the program's
     first passes, at the waypoint curve (the env's path for a plan without the curvature
     bound), against ``run_wrist_angles``'s prediction."""
-    from baselines.policies import reference_policy
+    from env_harness import reference_run_wrist_angles
+
     from surface_finish_env.env import SurfaceFinishEnv
     from surface_finish_env.planned_task import PlannedTaskData
 
@@ -177,17 +178,7 @@ def test_the_run_turns_the_wrist_inside_its_limits(tmp_path):
     PlannedTaskData("ur10", speed, points, axes, q, length / speed, 0.7, 0.0).save(
         tmp_path / "task.npz")
     env = SurfaceFinishEnv(robot="ur10", workpiece="dome", task=str(tmp_path / "task.npz"))
-    policy = reference_policy(env)
-    obs, _ = env.reset(seed=0)
-    wrist, state, first = [], None, np.ones(1, dtype=bool)
-    while True:
-        action, state = policy.predict(obs, state=state, episode_start=first)
-        first[:] = False
-        obs, _, terminated, truncated, info = env.step(action)
-        wrist.append(float(env.data.qpos[5]))
-        if terminated or truncated:
-            break
-    env.close()
+    wrist, info = reference_run_wrist_angles(env)
     assert info["termination_reason"] == "path_completed"
     assert min(wrist) - 2.0 * np.pi < robot.position_lower[5]  # unmoved, it would have hit
     predicted = run_wrist_angles(robot, program.raster, program.q)[:end + 1]

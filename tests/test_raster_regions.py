@@ -397,7 +397,8 @@ def test_the_cut_out_run_turns_the_wrist_the_way_the_program_winds(tmp_path):
     the wrist for. Now the run completes and the last joint stays within the range
     ``run_wrist_angles`` predicts. Tolerance: the lag of the attitude loop (k_p) behind a
     reference turning at the governor's limit, without the feedforward that shortens it."""
-    from baselines.policies import reference_policy
+    from env_harness import reference_run_wrist_angles
+
     from planners.controller import ControllerGains
     from planners.programs.raster import run_wrist_angles
     from surface_finish_env.env import SurfaceFinishEnv
@@ -417,17 +418,7 @@ def test_the_cut_out_run_turns_the_wrist_the_way_the_program_winds(tmp_path):
     length = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
     task = PlannedTaskData("ur10", speed, points, axes, q, length / speed, 0.7, 0.0)
     env = SurfaceFinishEnv(robot="ur10", task=task.task(workpiece=workpiece))
-    policy = reference_policy(env)
-    obs, _ = env.reset(seed=0)
-    wrist, state, first = [], None, np.ones(1, dtype=bool)
-    while True:
-        action, state = policy.predict(obs, state=state, episode_start=first)
-        first[:] = False
-        obs, _, terminated, truncated, info = env.step(action)
-        wrist.append(float(env.data.qpos[5]))
-        if terminated or truncated:
-            break
-    env.close()
+    wrist, info = reference_run_wrist_angles(env)
     assert info["termination_reason"] == "path_completed"
     gains = ControllerGains()
     tolerance = gains.heading_rate_max_rad_s / gains.k_p1  # [rad]

@@ -206,10 +206,7 @@ def _load_record(cache: Path, key: str, block: ConstraintBlock) -> _Derivatives 
         return None
     if any(lib.parent != cache or not _intact(lib) for lib in libraries):
         return None
-    loc = ca.SX.sym("l", block.var_index.shape[0])
-    par = ca.SX.sym("par", block.params.shape[0])
-    value = ca.Function(f"{block.function.name()}_g", [loc, par], [block.function(loc, par)])
-    return _Derivatives(value, ca.external(names[0], str(libraries[0])),
+    return _Derivatives(_symbolic(block)[3], ca.external(names[0], str(libraries[0])),
                         ca.external(names[1], str(libraries[1])), (patterns[0], patterns[1]),
                         (patterns[2], patterns[3]))
 
@@ -232,10 +229,17 @@ def _store_record(cache: Path, key: str, libraries: tuple[str, str], d: _Derivat
         return
 
 
-def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
+def _symbolic(block: ConstraintBlock) -> tuple[ca.SX, ca.SX, ca.SX, ca.Function]:
+    """The block's local variables, parameters, constraint expression and its value function
+    (it stays SX: nlpsol differentiates it)."""
     loc, par = ca.SX.sym("l", block.var_index.shape[0]), ca.SX.sym("par", block.params.shape[0])
-    lam = ca.SX.sym("lam", block.rows_per_item)
     c = block.function(loc, par)
+    return loc, par, c, ca.Function(f"{block.function.name()}_g", [loc, par], [c])
+
+
+def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
+    loc, par, c, value = _symbolic(block)
+    lam = ca.SX.sym("lam", block.rows_per_item)
     jac = ca.jacobian(c, loc)
     hess = ca.triu(ca.hessian(ca.dot(lam, c), loc)[0])
     fid = block.function.name()
@@ -244,7 +248,7 @@ def _derivative_functions(block: ConstraintBlock) -> _Derivatives:
         return np.array(sp.row(), dtype=int), np.array(sp.get_col(), dtype=int)
 
     return _Derivatives(
-        ca.Function(f"{fid}_g", [loc, par], [c]),  # stays SX: nlpsol differentiates it
+        value,
         ca.Function(f"{fid}_jac", [loc, par], [jac.nz[:]]),
         ca.Function(f"{fid}_hessian", [loc, par, lam], [hess.nz[:]]),
         pattern(jac.sparsity()), pattern(hess.sparsity()))
