@@ -135,10 +135,12 @@ def default_tare_s(env: SurfaceFinishEnv) -> float:
 def reference_policy(env: gym.Env, gains: ControllerGains | None = None,
                      hold_tool_axis: bool = True, tare_s: float | None = None) -> ControllerPolicy:
     """The paper's converging-path + impedance controller on ``env``'s task (``env`` may be
-    wrapped: the task is read from ``env.unwrapped``). ``tare_s`` None: ``default_tare_s``."""
+    wrapped: the task is read from ``env.unwrapped``). ``gains`` None: the force loop tuned
+    for the env's robot (``ControllerGains.tuned``; the paper's loop:
+    ``ControllerGains.paper()``). ``tare_s`` None: ``default_tare_s``."""
     env = _surface_finish_env(env)
     robot, path = env.robot, env.task.path
-    gains = ControllerGains() if gains is None else gains
+    gains = ControllerGains.tuned(robot.name) if gains is None else gains
 
     def make() -> PathFollowingController:
         return PathFollowingController(robot, path, gains, env.force_target_N, hold_tool_axis)
@@ -150,10 +152,10 @@ def reference_policy(env: gym.Env, gains: ControllerGains | None = None,
 def naive_policy(env: gym.Env, gains: ControllerGains | None = None,
                  tare_s: float | None = None) -> ControllerPolicy:
     """Nearest-point proportional tracking with the same force loop, no converging path
-    (``env`` may be wrapped; ``tare_s`` as ``reference_policy``)."""
+    (``env`` may be wrapped; ``gains`` and ``tare_s`` as ``reference_policy``)."""
     env = _surface_finish_env(env)
     robot, path = env.robot, env.task.path
-    gains = ControllerGains() if gains is None else gains
+    gains = ControllerGains.tuned(robot.name) if gains is None else gains
 
     def make() -> NaiveController:
         return NaiveController(robot, path, gains, env.force_target_N)

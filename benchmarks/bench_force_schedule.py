@@ -3,9 +3,10 @@
     python benchmarks/bench_force_schedule.py ROBOT EPISODES SCENARIO [SCENARIO ...]
 
 Per scenario, the reference policy with: the paper's loop (``ControllerGains.paper()``), its
-gains scaled x3 and x4 in every phase, and the schedule (landing gains, then x3 or x4 once the
-contact has settled: ``tracking_gain_scale``), on seeds 1000.. (never used for tuning): force
-RMSE, worst touch-down speed, force max, completion.
+gains scaled x3 and x4 in every phase, and the schedule (landing gains, then the tracking
+scales once the contact has settled: ``tracking_k_fp_scale``, ``tracking_k_fd_scale``) at x4
+on both and as tuned for the robot (``ControllerGains.tuned``), on seeds 1000.. (never used
+for tuning): force RMSE, worst touch-down speed, force max, completion.
 """
 import sys
 import time
@@ -23,8 +24,8 @@ g0 = ControllerGains.paper()
 configs = {"paper x1": g0,
            "fixed x3": replace(g0, k_fp=g0.k_fp * 3, k_fd=g0.k_fd * 3),
            "fixed x4": replace(g0, k_fp=g0.k_fp * 4, k_fd=g0.k_fd * 4),
-           "sched x3": replace(g0, tracking_gain_scale=3.0),
-           "sched x4": replace(g0, tracking_gain_scale=4.0)}
+           "sched x4": replace(g0, tracking_k_fp_scale=4.0, tracking_k_fd_scale=4.0),
+           "tuned": ControllerGains.tuned(robot)}
 for scen in sys.argv[3:]:
     env = make_scenario_env(scen, robot=robot)
     for name, g in configs.items():

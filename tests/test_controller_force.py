@@ -213,35 +213,171 @@ def test_landing_speed_and_time_are_the_docstrings():
         assert text in landing.__doc__, text
 
 
+def make_scheduled_loop(g: ControllerGains = ControllerGains(),  # noqa: B008
+                        k_ref: float | None = None) -> ImpedanceForceControl:
+    return ImpedanceForceControl(
+        g.k_fp, g.k_fd, F_D, g.force_integral_limit_N_s, g.force_integral_band_N,
+        (g.tracking_k_fp_scale, g.tracking_k_fd_scale), g.tracking_settle_s,
+        g.tracking_handover_s, k_ref, g.tracking_floor_fraction * F_D, g.landing_speed_max_mps)
+
+
 def test_tracking_gains_take_over_bumplessly_after_the_contact_settles():
-    """The contact-phase schedule (``tracking_gain_scale``): landing gains until the force
-    has stayed within the band for ``settle_s`` in contact, then a blend to the scaled gains
-    over ``handover_s`` in which v_f moves only by what the P gain's rise does to f_e (the
-    integral's share k_fd f_i is continuous), and back to the landing gains on contact loss."""
+    """The contact-phase schedule: landing gains until the force has stayed within the band
+    for ``settle_s`` in contact, then a blend to the scaled gains over ``handover_s`` in which
+    the integral's share k_fd f_i moves only by k_fd f_e dt per step (no jump from the
+    rescaling), and back to the landing gains on contact loss."""
     g = ControllerGains()
-    scale, settle, handover = 4.0, 0.2, 0.1
-    loop = ImpedanceForceControl(g.k_fp, g.k_fd, F_D, g.force_integral_limit_N_s,
-                                 g.force_integral_band_N, scale, settle, handover)
+    a, b = g.tracking_k_fp_scale, g.tracking_k_fd_scale
+    assert a > 1.0 and b > 1.0  # the defaults schedule
+    loop = make_scheduled_loop(g)
     f = F_D + 0.5  # inside the band
-    steps_to_settle = int(round(settle / DT))
-    for _ in range(steps_to_settle - 1):
+    for _ in range(int(round(g.tracking_settle_s / DT)) - 1):
         loop.update(f, True, DT)
-    assert loop.gain_factor == 1.0  # still landing gains
+    assert (loop.k_fp, loop.k_fd) == (g.k_fp, g.k_fd)  # still landing gains
     integral_share = []
-    for _ in range(int(round(handover / DT)) + 3):
+    for _ in range(int(round(g.tracking_handover_s / DT)) + 3):
         loop.update(f, True, DT)
         integral_share.append(loop.k_fd * loop.force_integral_N_s)
-    assert loop.gain_factor == pytest.approx(scale)
-    # bumpless: per step the integral's share moves by k_fd f_e dt only (no jump from the
-    # rescaling), and the P share by the gain's rise on the same f_e
+    assert loop.k_fp == pytest.approx(a * g.k_fp) and loop.k_fd == pytest.approx(b * g.k_fd)
     steps = np.diff(integral_share)
-    assert np.all(np.abs(steps) <= scale * g.k_fd * 0.5 * DT * (1 + 1e-9))
+    assert np.all(np.abs(steps) <= b * g.k_fd * 0.5 * DT * (1 + 1e-9))
     loop.update(0.0, False, DT)  # lifted off
-    assert loop.gain_factor == 1.0
-    assert ImpedanceForceControl(g.k_fp, g.k_fd, F_D, 1.0).gain_factor == 1.0  # paper: one set
+    assert (loop.k_fp, loop.k_fd) == (g.k_fp, g.k_fd)
 
 
-def test_the_paper_gains_are_the_defaults_without_the_schedule():
-    assert ControllerGains.paper().tracking_gain_scale == 1.0
-    with pytest.raises(ValueError, match="tracking_gain_scale"):
-        ControllerGains(tracking_gain_scale=0.5)
+def test_the_paper_gains_are_one_set_and_the_scales_are_validated():
+    paper = ControllerGains.paper()
+    assert (paper.tracking_k_fp_scale, paper.tracking_k_fd_scale) == (1.0, 1.0)
+    loop = make_scheduled_loop(paper)
+    for _ in range(100):
+        loop.update(F_D + 0.5, True, DT)
+    assert (loop.k_fp, loop.k_fd) == (paper.k_fp, paper.k_fd)
+    for name in ("tracking_k_fp_scale", "tracking_k_fd_scale"):
+        with pytest.raises(ValueError, match=name):
+            ControllerGains(**{name: 0.5})
+    with pytest.raises(ValueError, match="tracking_scales"):
+        ImpedanceForceControl(1e-3, 1e-2, F_D, 1.0, tracking_scales=(2.0, 0.9))
+
+
+def test_tuned_gains_per_robot_come_from_the_one_table():
+    from planners.controller.gains import TUNED_TRACKING_SCALES
+    default = ControllerGains()
+    assert (default.tracking_k_fp_scale, default.tracking_k_fd_scale) == \
+        TUNED_TRACKING_SCALES["ur10"]
+    for name, scales in TUNED_TRACKING_SCALES.items():
+        g = ControllerGains.tuned(name)
+        assert (g.tracking_k_fp_scale, g.tracking_k_fd_scale) == scales
+        assert (g.k_fp, g.k_fd) == (default.k_fp, default.k_fd)  # the landing loop is shared
+    with pytest.raises(ValueError, match="no tuned force loop"):
+        ControllerGains.tuned("ur3")
+
+
+def run_touch_down(loop, k_c, steps, x0=-2e-3, lag=LAG):
+    """The 1-D plant of ``run_plant`` at stiffness ``k_c`` [N/m] with the tool's height above
+    the surface d = -x passed on: start ``-x0`` above it, land on the P loop."""
+    x, v = x0, 0.0
+    h = DT / 8
+    alpha = 1.0 - exp(-h / lag)
+    for _ in range(steps):
+        f = k_c * max(0.0, x)
+        v_cmd = loop.update(f, f > 0.0, DT, -x) if f > 0.0 else 0.01
+        for _ in range(8):
+            v += alpha * (v_cmd - v)
+            x += v * h
+    return x
+
+
+@pytest.mark.parametrize("k_c", [2000.0, 4000.0, 8000.0])
+def test_the_touch_down_measures_the_stiffness_and_the_tracking_gains_keep_k_c_k_fp(k_c):
+    """k_c ≈ f_c / (d_0 - d) at the hand-over. d_0 is the height at the first step in contact,
+    up to one step of travel at the touch-down speed (10 mm/s × 8 ms = 0.08 mm) below the
+    surface, against a compression of f_d / k_c (1.25-5 mm): the estimate is high by at most
+    that ratio. The tracking scales are then multiplied by min(1, k_ref / k_c)."""
+    g = ControllerGains()
+    loop = make_scheduled_loop(g, K_PAD)
+    run_touch_down(loop, k_c, int(round(1.0 / DT)))
+    assert loop.tracking_share == 1.0
+    compression = F_D / k_c
+    assert loop.contact_stiffness_N_per_m == pytest.approx(
+        k_c, rel=0.01 * DT / compression + 1e-3)
+    factor = min(1.0, K_PAD / loop.contact_stiffness_N_per_m)
+    assert loop.k_fp == pytest.approx(g.k_fp * max(1.0, g.tracking_k_fp_scale * factor))
+    assert loop.k_fd == pytest.approx(g.k_fd * max(1.0, g.tracking_k_fd_scale * factor))
+    if k_c >= K_PAD:  # the tracking loop gain k_c k_fp of the reference pad
+        assert k_c * loop.k_fp == pytest.approx(K_PAD * g.k_fp * g.tracking_k_fp_scale,
+                                                rel=0.01 * DT / compression + 1e-3)
+    else:  # never stiffer than tuned
+        assert loop.k_fp == pytest.approx(g.k_fp * g.tracking_k_fp_scale)
+
+
+def test_a_contact_that_starts_pressed_keeps_the_landing_gains():
+    """No compression seen from the first step in contact: no stiffness to scale by, so the
+    cautious choice, the landing gains, tracks."""
+    g = ControllerGains()
+    loop = make_scheduled_loop(g, K_PAD)
+    for _ in range(100):
+        loop.update(F_D, True, DT, -2.5e-3)  # pressed at 10 N, not moving
+    assert loop.tracking_share == 1.0
+    assert (loop.k_fp, loop.k_fd) == (pytest.approx(g.k_fp), pytest.approx(g.k_fd))
+    with pytest.raises(ValueError, match="normal_distance_m"):
+        make_scheduled_loop(g, K_PAD).update(F_D, True, DT)  # d is needed for k_ref
+
+
+def test_tracking_integrates_outside_the_band_and_caps_the_push_below_the_floor():
+    """Once tracking, a force held out of the band by a disturbance is integrated (P alone
+    leaves v / k_fp); a reading below the floor caps v_f toward the surface at the landing
+    law's top speed, while the landing phase's build-up from 0 N is not capped."""
+    g = ControllerGains()
+    loop = make_scheduled_loop(g)
+    for _ in range(100):
+        loop.update(F_D, True, DT)
+    f_out = F_D - 2.0 * g.force_integral_band_N
+    before = loop.force_integral_N_s
+    loop.update(f_out, True, DT)
+    assert loop.force_integral_N_s - before == pytest.approx((f_out - F_D) * DT)
+    floor = g.tracking_floor_fraction * F_D
+    v_low = loop.update(0.9 * floor, True, DT)
+    assert v_low == pytest.approx(g.landing_speed_max_mps)
+    assert loop.k_fp * (F_D - 0.9 * floor) > g.landing_speed_max_mps  # the cap acted
+    landing = make_scheduled_loop(g)
+    assert landing.update(0.1, True, DT) == pytest.approx(g.k_fp * (F_D - 0.1))
+
+
+def tracking_loop_after_hand_over() -> ImpedanceForceControl:
+    loop = make_scheduled_loop()
+    for _ in range(100):
+        loop.update(F_D, True, DT)
+    assert loop.tracking_share == 1.0 and loop.stiffness_factor == 1.0
+    return loop
+
+
+def test_ringing_above_the_crossover_halves_the_tracking_scales():
+    """Each high-pass stage is H(z) = a (1 - 1/z) / (1 - a/z), a = 1 / (1 + 2π f_c T): a 10 Hz
+    oscillation of 4 N leaves 4 |H|² in amplitude, whose mean square, averaged over two
+    windows (1 - e^-2 of it), exceeds the threshold: the factor halves. The sensor's 0.2 N
+    white noise leaves at most its variance (0.04 N²), and a 10 N ramp over 0.1 s (a pad's
+    stiffness changing under the tool) a decaying transient of about
+    (100 N/s × 20 ms)² τ / (2 window) = 0.2 N²: both below it."""
+    from planners.controller.force import RINGING_HZ, RINGING_RMS_N, RINGING_WINDOW_S
+    a = 1.0 / (1.0 + 2.0 * np.pi * RINGING_HZ * DT)
+    z = np.exp(2j * np.pi * 10.0 * DT)
+    gain = abs(a * (1.0 - 1.0 / z) / (1.0 - a / z)) ** 2
+    assert (4.0 * gain) ** 2 / 2.0 * (1.0 - np.exp(-2.0)) > RINGING_RMS_N ** 2
+    loop = tracking_loop_after_hand_over()
+    t = np.arange(0.0, 2.0 * RINGING_WINDOW_S, DT)
+    for ti in t:
+        loop.update(F_D + 4.0 * np.sin(2.0 * np.pi * 10.0 * ti), True, DT)
+    assert loop.stiffness_factor <= 0.5
+    g = ControllerGains()
+    assert loop.k_fp == pytest.approx(g.k_fp * max(1.0, g.tracking_k_fp_scale
+                                                   * loop.stiffness_factor))
+    quiet = tracking_loop_after_hand_over()
+    rng = np.random.default_rng(0)
+    for _ in range(int(round(5.0 / DT))):
+        quiet.update(F_D + 0.2 * rng.standard_normal(), True, DT)
+    ramp = np.concatenate([np.linspace(0.0, 10.0, int(round(0.1 / DT))),
+                           np.full(int(round(1.0 / DT)), 10.0)])
+    for df in ramp:
+        quiet.update(F_D - 5.0 + df, True, DT)
+    assert quiet.stiffness_factor == 1.0
+    assert quiet.ringing_mean_square_N2 < RINGING_RMS_N ** 2

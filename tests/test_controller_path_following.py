@@ -17,6 +17,7 @@ import pinocchio as pin
 import pytest
 from controller_harness import (
     DT,
+    LAG_S,
     SPEED,
     Surface,
     desired_rotation,
@@ -183,7 +184,10 @@ def test_path_end_stops_and_lifts_off(path, cls):
     assert not result.in_contact[-1]
     assert np.linalg.norm(result.v_world[-1]) < 1e-6
     height = (path.position(path.duration_s) - result.p_world[-1]) @ z_tool
-    assert height == pytest.approx(g.lift_off_height_m, abs=g.lift_off_speed_mps * DT)
+    # the command stops within one period of the height, and the servo's first-order lag
+    # coasts on by v τ after it does
+    assert height == pytest.approx(g.lift_off_height_m,
+                                   abs=g.lift_off_speed_mps * (DT + LAG_S))
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ import pytest
 from baselines.evaluation import evaluate_episodes
 from baselines.policies import naive_policy, reference_policy
 from planners.cartesian_path import ArcLengthPath
+from planners.controller import ControllerGains
 from planners.parts import default_workpiece
 from planners.programs.joint_waypoints import FinishingPath, joint_waypoints
 from planners.robot import load_robot
@@ -66,18 +67,32 @@ def zigzag_task(turn_deg: float, vertices: int = 8, segment_m: float = 0.03,
     return FinishingTask(path, q[0].copy(), workpiece, q)
 
 
-def _metrics(task, **env_options) -> dict[str, dict[str, float]]:
+def _metrics(task, gains: ControllerGains, **env_options) -> dict[str, dict[str, float]]:
     env = make_scenario_env("nominal", robot="ur10", task=task, **env_options)
     out = {}
     for name, make in (("reference", reference_policy), ("naive", naive_policy)):
-        out[name] = evaluate_episodes(env, make(env), 1, seed=0).metrics
+        out[name] = evaluate_episodes(env, make(env, gains), 1, seed=0).metrics
     env.close()
     return out
 
 
+# With the tuned force loop the naive controller's force error on the dome's weave falls
+# several-fold and the reference's does not: the reference's error there lies at 30-45 Hz
+# (the pad's slide resonates at 45 Hz), in two stretches of the weave, already with the
+# paper's gains, far above any force loop's bandwidth, and the stiffer loop amplifies it
+# (docs/paper.md, "The force loop scheduled by contact phase").
+_TUNED_DOME_WEAVE = pytest.mark.xfail(
+    strict=True, reason="tuned loop: the reference's force error on the dome weave is at "
+    "30-45 Hz, above the loop's bandwidth; the naive controller's is not")
+
+
+@pytest.mark.parametrize("gains", [pytest.param(ControllerGains.paper(), id="paper"),
+                                   pytest.param(ControllerGains(), id="tuned")])
 @pytest.mark.parametrize("task", ["planned", "planned-waypoint-curve", "zigzag-25", "zigzag-45",
                                   "dome-weave"])
-def test_reference_at_least_as_good_as_naive_on_cornered_paths(task):
+def test_reference_at_least_as_good_as_naive_on_cornered_paths(task, gains, request):
+    if task == "dome-weave" and gains == ControllerGains():
+        request.applymarker(_TUNED_DOME_WEAVE)
     path_task, env_options = task, {}
     if task == "dome-weave":
         path_task = "waypoint-curve"
@@ -91,7 +106,7 @@ def test_reference_at_least_as_good_as_naive_on_cornered_paths(task):
         t = path.unit_tangent(mid)
         turns = np.degrees(np.arccos(np.clip(np.sum(t[1:] * t[:-1], axis=1), -1.0, 1.0)))
         np.testing.assert_allclose(turns, turn_deg, atol=0.1 * turn_deg)
-    m = _metrics(path_task, **env_options)
+    m = _metrics(path_task, gains, **env_options)
     ref, naive = m["reference"], m["naive"]
     assert ref["completion_rate"] == naive["completion_rate"] == 1.0
     assert ref["path_rmse_m"] <= naive["path_rmse_m"]

@@ -5,6 +5,7 @@ import pytest
 
 from baselines.evaluation import evaluate_episodes
 from baselines.policies import naive_policy, reference_policy
+from planners.controller import ControllerGains
 from surface_finish_env.env import OBSERVATION_SIZE
 from surface_finish_env.scenarios import SCENARIOS, make_scenario_env, scenario_options
 
@@ -131,6 +132,27 @@ def test_reference_lands_softly_and_naive_does_not():
     assert 0.0 < ref["impact_normal_velocity_mps"] <= 0.005
     assert naive["impact_normal_velocity_mps"] >= 3.0 * ref["impact_normal_velocity_mps"]
     assert ref["force_max_N"] <= 2.0 * 10.0
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "recontact"])
+def test_the_tuned_loop_halves_the_papers_force_error_and_lands_as_softly(scenario):
+    """The schedule lands on the paper's gains (the same touch-downs) and tracks on k_fp, k_fd
+    scaled by (6, 8): a low-frequency force disturbance is rejected by the loop gain, so the
+    steady error falls by up to those factors; half is a bound with margin for the
+    disturbances above the loop's bandwidth that neither rejects."""
+    env = make_scenario_env(scenario)
+    paper = evaluate_episodes(env, reference_policy(env, ControllerGains.paper()), 1, 0).metrics
+    tuned = evaluate_episodes(env, reference_policy(env), 1, 0).metrics
+    assert tuned["completion_rate"] == paper["completion_rate"] == 1.0
+    assert tuned["force_rmse_N"] <= 0.5 * paper["force_rmse_N"]
+    assert tuned["impact_normal_velocity_mps"] <= paper["impact_normal_velocity_mps"] + 1e-4
+
+
+def test_the_policies_take_the_loop_tuned_for_the_envs_robot():
+    env = make_scenario_env("nominal", robot="ur5")
+    for make in (reference_policy, naive_policy):
+        controller = make(env)._make_controller()
+        assert controller.gains == ControllerGains.tuned("ur5") != ControllerGains.tuned("ur10")
 
 
 def test_every_scenario_sets_its_options():

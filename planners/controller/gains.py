@@ -7,6 +7,11 @@ from math import isfinite
 
 from planners.controller.converging_path import PROJECTION_WINDOW_M
 
+# The tracking scales (k_fp, k_fd) per robot, from benchmarks/tune_force_loop.py (procedure
+# and figures: docs/paper.md, "The force loop scheduled by contact phase"), per robot because
+# the arms' best P scales differ: above the UR5's, its nominal force error grows again.
+TUNED_TRACKING_SCALES: dict[str, tuple[float, float]] = {"ur10": (6.0, 8.0), "ur5": (4.0, 8.0)}
+
 
 @dataclass(frozen=True)
 class ControllerGains:
@@ -77,11 +82,16 @@ class ControllerGains:
     force_integral_band_N: float = 2.0  # integrate f_e only while |f_e| <= band [N]
     # Gains scheduled by the contact phase (force.py, ImpedanceForceControl; derivation and
     # tuning: docs/paper.md, "The force loop scheduled by contact phase"): k_fp and k_fd above
-    # land and touch down; once the contact has settled they rise by this factor, bumplessly,
-    # for tracking. 1: one set of gains, the paper's eq. 33 (``ControllerGains.paper()``).
-    tracking_gain_scale: float = 1.0  # [-], >= 1
-    tracking_settle_s: float = 0.2  # in contact within the band this long first [s]
-    tracking_handover_s: float = 0.1  # blend time from landing to tracking gains [s]
+    # land and touch down; once the contact has settled they rise by these factors,
+    # bumplessly, for tracking. (1, 1): one set of gains, the paper's eq. 33
+    # (``ControllerGains.paper()``).
+    tracking_k_fp_scale: float = TUNED_TRACKING_SCALES["ur10"][0]  # [-], >= 1
+    tracking_k_fd_scale: float = TUNED_TRACKING_SCALES["ur10"][1]  # [-], >= 1
+    tracking_settle_s: float = 0.1  # in contact within the band this long first [s]
+    tracking_handover_s: float = 0.05  # blend time from landing to tracking gains [s]
+    # While tracking, below this fraction of f_d the push toward the surface is capped at
+    # ``landing_speed_max_mps``: a low reading may lag a tool already off the part.
+    tracking_floor_fraction: float = 0.5  # [-]
     # Landing out of contact (landing.py: from 10 mm above, lands at
     # ``landing_speed_mps`` after 1.2 s).
     landing_speed_mps: float = 3e-3  # normal speed near and below the planned surface [m/s]
@@ -112,16 +122,26 @@ class ControllerGains:
                     raise ValueError(f"ControllerGains.beta_s must be < 0 [1/s], got {value}")
             elif value < 0.0:
                 raise ValueError(f"ControllerGains.{f.name} must be >= 0, got {value}")
-        if self.tracking_gain_scale < 1.0:
-            raise ValueError(f"ControllerGains.tracking_gain_scale must be >= 1, got "
-                             f"{self.tracking_gain_scale}")
+        for name in ("tracking_k_fp_scale", "tracking_k_fd_scale"):
+            if getattr(self, name) < 1.0:
+                raise ValueError(f"ControllerGains.{name} must be >= 1, got "
+                                 f"{getattr(self, name)}")
         for name in ("projection_window_m", "sigma_threshold", "landing_speed_max_mps",
                      "heading_rate_max_rad_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"ControllerGains.{name} must be > 0, got {getattr(self, name)}")
 
     @classmethod
+    def tuned(cls, robot_name: str) -> ControllerGains:
+        """The defaults with the tracking scales tuned for ``robot_name`` ("ur10", "ur5")."""
+        if robot_name not in TUNED_TRACKING_SCALES:
+            raise ValueError(f"no tuned force loop for robot {robot_name!r}; known: "
+                             f"{sorted(TUNED_TRACKING_SCALES)}")
+        k_fp_scale, k_fd_scale = TUNED_TRACKING_SCALES[robot_name]
+        return cls(tracking_k_fp_scale=k_fp_scale, tracking_k_fd_scale=k_fd_scale)
+
+    @classmethod
     def paper(cls) -> ControllerGains:
         """The defaults with the force loop of the paper's eq. 33: one set of gains in every
         contact phase (no tracking gains)."""
-        return cls(tracking_gain_scale=1.0)
+        return cls(tracking_k_fp_scale=1.0, tracking_k_fd_scale=1.0)

@@ -116,7 +116,7 @@ class NaiveController(PathControllerBase):
         R_d[:, 1] = y_d
         R_d[:, 2] = z_d
         omega_world = ng.orientation_gain * pin.log3(R_d @ R.T)
-        v_f = self._force.update(normal_force_N, in_contact, dt)
+        v_f = self._force.update(normal_force_N, in_contact, dt, normal_distance)
         twist = np.empty(6)
         twist[:3] = R.T @ v_world
         twist[2] += v_f

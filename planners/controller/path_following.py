@@ -167,7 +167,7 @@ class PathFollowingController(PathControllerBase):
 
         # Along the tool axis (eq. 33 or the landing law).
         if in_contact:
-            v_f = self._force.update(normal_force_N, True, dt)
+            v_f = self._force.update(normal_force_N, True, dt, normal_distance)
         else:
             v_f = landing_normal_speed(normal_distance, g.landing_speed_mps, g.landing_gain,
                                  g.landing_margin_m, g.landing_speed_max_mps)
