@@ -5,13 +5,15 @@ disk as ``surface-finish evaluate --policy residual:DIR`` does, and scored, its 
 (selected on the periodic-evaluation seeds) and its final model, on held-out seeds that neither
 training nor selection saw. Beside it, on the same held-out seeds and with the same budget:
 
-- ``reference``: the paper's controller alone (it tares its sensor where the task starts off the
-  part);
+- ``paper``: the paper's controller with the paper's force loop (``ControllerGains.paper()``);
+- ``reference``: the reference policy as it ships, its force loop tuned for the robot
+  (``ControllerGains.tuned``; it tares its sensor where the task starts off the part), the
+  residual's base;
 - ``calibrated``: the reference with a constant force-setpoint offset fitted on training seeds
   (grid ``OFFSET_GRID_N``, lowest mean force RMSE), the one-number calibration a residual
   must beat;
-- ``tuned``: the reference with its force-loop gains (k_fp, k_fd) scaled by the factor of
-  ``GAIN_SCALES`` fitted on training seeds, a retuned PI;
+- ``paper_scaled``: the paper's loop with both gains (k_fp, k_fd) scaled by the factor of
+  ``GAIN_SCALES`` fitted on training seeds, one-number retuning of the paper's PI;
 - ``scratch``: the same algorithm commanding the joint velocities itself, no base controller.
 
 The report is a table of mean ± std over seeds (``report.md``, ``report.json``) and a learning
@@ -72,8 +74,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"first held-out seed (training: seed..; periodic evaluation: "
                         f"{training('eval_seed')}..)")
     p.add_argument("--calibration-episodes", type=positive_int, default=10,
-                   help="episodes on training seeds 0.. that fit the calibrated and tuned "
-                        "references")
+                   help="episodes on training seeds 0.. that fit the calibrated reference "
+                        "and the paper's loop's gain scale")
     p.add_argument("--eval-every", type=positive_int, default=training("eval_every_steps"))
     p.add_argument("--learning-starts", type=int, default=training("learning_starts"))
     p.add_argument("--periodic-eval-episodes", type=positive_int,
@@ -102,8 +104,8 @@ def score(env, policy, episodes: int, seed: int) -> dict[str, float]:
 
 
 def fit_baselines(args: argparse.Namespace) -> dict[str, dict]:
-    """The reference, calibrated and tuned references: fitted on training seeds
-    0..calibration_episodes-1, scored on the held-out seeds."""
+    """The paper's loop, the reference, the calibrated reference and the paper's loop rescaled,
+    fitted on training seeds 0..calibration_episodes-1, scored on the held-out seeds."""
     from baselines.policies import reference_policy
     from planners.controller import ControllerGains
     from surface_finish_env.scenarios import make_scenario_env
@@ -118,21 +120,22 @@ def fit_baselines(args: argparse.Namespace) -> dict[str, dict]:
         return best, {str(c): fitted[c]["force_rmse_N"] for c in candidates}
 
     offset, offset_fit = fit(OFFSET_GRID_N, lambda c: OffsetPolicy(reference_policy(env), c))
-    gains = ControllerGains()
+    paper = ControllerGains.paper()
 
-    def tuned(scale):
-        return reference_policy(env, replace(gains, k_fp=gains.k_fp * scale,
-                                              k_fd=gains.k_fd * scale))
+    def paper_scaled(scale):
+        return reference_policy(env, replace(paper, k_fp=paper.k_fp * scale,
+                                              k_fd=paper.k_fd * scale))
 
-    scale, scale_fit = fit(GAIN_SCALES, tuned)
+    scale, scale_fit = fit(GAIN_SCALES, paper_scaled)
     held_out = (args.eval_episodes, args.eval_seed)
     return {
+        "paper": {"scores": score(env, reference_policy(env, paper), *held_out)},
         "reference": {"scores": score(env, reference_policy(env), *held_out)},
         "calibrated": {"offset_N": float(offset), "fit_force_rmse_N": offset_fit,
                        "scores": score(env, OffsetPolicy(reference_policy(env), offset),
                                        *held_out)},
-        "tuned": {"gain_scale": float(scale), "fit_force_rmse_N": scale_fit,
-                  "scores": score(env, tuned(scale), *held_out)},
+        "paper_scaled": {"gain_scale": float(scale), "fit_force_rmse_N": scale_fit,
+                         "scores": score(env, paper_scaled(scale), *held_out)},
     }
 
 
@@ -221,11 +224,11 @@ def report(figures: dict) -> str:
     lines = [f"{figures['algo'].upper()} on `{figures['scenario']}`, {figures['timesteps']} "
              f"steps per training, {figures['eval_episodes']} held-out episodes (seeds "
              f"{figures['eval_seeds'][0]}-{figures['eval_seeds'][1]}); calibrated offset "
-             f"{base['calibrated']['offset_N']:+.2f} N, tuned gain scale "
-             f"{base['tuned']['gain_scale']:g} (fitted on training seeds)", "",
+             f"{base['calibrated']['offset_N']:+.2f} N, the paper's loop's gain scale "
+             f"{base['paper_scaled']['gain_scale']:g} (fitted on training seeds)", "",
              "| policy | seeds | " + " | ".join(REPORTED) + " |",
              "|---|---|" + "---|" * len(REPORTED)]
-    for name in ("reference", "calibrated", "tuned"):
+    for name in ("paper", "paper_scaled", "reference", "calibrated"):
         m = base[name]["scores"]
         lines.append(f"| {name} | - | " + " | ".join(f"{m[k]:.4g}" for k in REPORTED) + " |")
     for kind, key in (("residual", "best"), ("residual", "final"), ("scratch", "final")):
@@ -249,6 +252,7 @@ def checks(figures: dict) -> dict[str, bool]:
     if not runs or not all("best" in r for r in runs):
         return {"residual trained": False}
     calibrated = figures["baselines"]["calibrated"]["scores"]["force_rmse_N"]
+    reference = figures["baselines"]["reference"]["scores"]["force_rmse_N"]
     reference_path = figures["baselines"]["reference"]["scores"]["path_rmse_m"]
     force, _ = mean_std(runs, "best", "force_rmse_N")
     path, _ = mean_std(runs, "best", "path_rmse_m")
@@ -256,6 +260,9 @@ def checks(figures: dict) -> dict[str, bool]:
         f"force RMSE {100 * FORCE_REDUCTION_TARGET:.0f} % below the calibrated reference's "
         f"({force:.3f} vs {calibrated:.3f} N)":
             force <= (1.0 - FORCE_REDUCTION_TARGET) * calibrated,
+        f"force RMSE {100 * FORCE_REDUCTION_TARGET:.0f} % below the tuned reference's "
+        f"({force:.3f} vs {reference:.3f} N)":
+            force <= (1.0 - FORCE_REDUCTION_TARGET) * reference,
         f"path RMSE within +{100 * PATH_INCREASE_LIMIT:.0f} % of the reference's":
             path <= (1.0 + PATH_INCREASE_LIMIT) * reference_path,
         "completion 1.0 on every seed": all(r["best"]["completion_rate"] == 1.0 for r in runs),
@@ -285,8 +292,8 @@ def plot(figures: dict, path: Path) -> None:
         if periodic:  # the curve's own seeds: the level it is to be compared with
             ax.axhline(periodic["force_rmse_N"], color="tab:blue", linestyle="--",
                        label="reference on the periodic-evaluation seeds")
-    for (name, entry), style in zip(figures["baselines"].items(), ("--", "-.", ":"),
-                                    strict=True):
+    for (name, entry), style in zip(figures["baselines"].items(),
+                                    ("--", "-.", ":", (0, (5, 1))), strict=True):
         ax.axhline(entry["scores"]["force_rmse_N"], color="k", linestyle=style,
                    label=f"{name} (held-out seeds)")
     scratch = figures["runs"].get("scratch", [])
