@@ -83,8 +83,11 @@ class ControllerGains:
     # Gains scheduled by the contact phase (force.py, ImpedanceForceControl; derivation and
     # tuning: docs/paper.md, "The force loop scheduled by contact phase"): k_fp and k_fd above
     # land and touch down; once the contact has settled they rise by these factors,
-    # bumplessly, for tracking. (1, 1): one set of gains, the paper's eq. 33
-    # (``ControllerGains.paper()``).
+    # bumplessly, for tracking, divided by the contact's stiffness over the pad's where the
+    # touch-down measures it stiffer. Defaults: the UR10's; per robot ``tuned``. (1, 1): one
+    # set of gains, the paper's eq. 33 (``ControllerGains.paper()``). The settle time is
+    # short because the tracking gains pay from the hand-over on, and not zero because a
+    # contact that starts pressed bounces before it settles (docs/paper.md).
     tracking_k_fp_scale: float = TUNED_TRACKING_SCALES["ur10"][0]  # [-], >= 1
     tracking_k_fd_scale: float = TUNED_TRACKING_SCALES["ur10"][1]  # [-], >= 1
     tracking_settle_s: float = 0.1  # in contact within the band this long first [s]
