@@ -13,7 +13,10 @@ The procedure (docs/paper.md, "The force loop scheduled by contact phase"):
    same seeds, plus a tolerance of half a millimetre per second.
 3. Its score is the mean over scenarios of its force RMSE over the paper's; the lowest wins.
 4. The winner and the paper's loop run again on the held-out seeds 1000 .., never used above;
-   those are the figures to quote. The winner per robot goes into
+   those are the figures to quote.
+5. The winner must also pass the stiffest pad (``benchmarks/bench_stiffest_pad.py``: completion
+   1.0 and a mean force RMSE below the paper's loop's there), which the scenarios' draws
+   weigh little; otherwise the next best that does. It then goes into
    ``planners.controller.gains.TUNED_TRACKING_SCALES``.
 """
 
