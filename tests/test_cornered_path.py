@@ -1,6 +1,7 @@
 """The reference controller degrades gracefully where the path turns faster than the tool can
 (issue #14): at least as good as the naive controller on path and speed error, within 10 % of it
-on force RMSE (MuJoCo env, nominal scenario, one episode each).
+on force RMSE (MuJoCo env, nominal scenario, one episode each), both on the paper's force loop
+and on the tuned one (the tuned loop's dome weave is a strict xfail, see ``_TUNED_DOME_WEAVE``).
 
 Before the fix the paper's law lost on every such path. It samples P̄'' once per 8 ms period (a
 corner of a few mm aliases into a turn rate tens of times the path's), it moves only along the
