@@ -215,10 +215,7 @@ def test_landing_speed_and_time_are_the_docstrings():
 
 def make_scheduled_loop(g: ControllerGains = ControllerGains(),  # noqa: B008
                         k_ref: float | None = None) -> ImpedanceForceControl:
-    return ImpedanceForceControl(
-        g.k_fp, g.k_fd, F_D, g.force_integral_limit_N_s, g.force_integral_band_N,
-        (g.tracking_k_fp_scale, g.tracking_k_fd_scale), g.tracking_settle_s,
-        g.tracking_handover_s, k_ref, g.tracking_floor_fraction * F_D, g.landing_speed_max_mps)
+    return ImpedanceForceControl.from_gains(g, F_D, k_ref)
 
 
 def test_tracking_gains_take_over_bumplessly_after_the_contact_settles():

@@ -45,12 +45,8 @@ class PathControllerBase:
         self._evaluator = PathEvaluator(path)
         self._speed = float(path.speed_mps)
         self._window_s = gains.projection_window_m / self._speed
-        self._force = ImpedanceForceControl(
-            gains.k_fp, gains.k_fd, force_target_N, gains.force_integral_limit_N_s,
-            gains.force_integral_band_N,
-            (gains.tracking_k_fp_scale, gains.tracking_k_fd_scale), gains.tracking_settle_s,
-            gains.tracking_handover_s, robot.tool.pad_stiffness_N_per_m,
-            gains.tracking_floor_fraction * force_target_N, gains.landing_speed_max_mps)
+        self._force = ImpedanceForceControl.from_gains(gains, force_target_N,
+                                                       robot.tool.pad_stiffness_N_per_m)
         self._travel = TravelGate(gains.travel_ramp_s, gains.travel_force_fraction,
                                   force_target_N)
         self._limits = np.asarray(robot.velocity_limits, dtype=float)

@@ -38,6 +38,10 @@ near the target (overshoot below 5 %).
 from __future__ import annotations
 
 from math import isfinite, pi
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from planners.controller.gains import ControllerGains
 
 # Ringing supervision of the tracking loop (``ImpedanceForceControl._supervise``): the stiff
 # loop crosses over near its corner here on the stiffest pad; the sensor's noise (0.2 N per
@@ -117,6 +121,17 @@ class ImpedanceForceControl:
         self.approach_cap_mps = float(approach_cap_mps)  # cap on v_f toward the surface [m/s]
         self.reset()
 
+    @classmethod
+    def from_gains(cls, gains: ControllerGains, force_target_N: float,
+                   reference_stiffness_N_per_m: float | None) -> ImpedanceForceControl:
+        """The loop with every setting from ``gains`` (k_ref: the stiffness its tracking
+        scales were tuned at, the tool's pad; None: no stiffness factor)."""
+        g = gains
+        return cls(g.k_fp, g.k_fd, force_target_N, g.force_integral_limit_N_s,
+                   g.force_integral_band_N, (g.tracking_k_fp_scale, g.tracking_k_fd_scale),
+                   g.tracking_settle_s, g.tracking_handover_s, reference_stiffness_N_per_m,
+                   g.tracking_floor_fraction * force_target_N, g.landing_speed_max_mps)
+
     def reset(self) -> None:
         self.force_integral_N_s = 0.0  # f_i [N s]
         self._settled_s = 0.0  # time in contact within the band [s]
@@ -124,7 +139,7 @@ class ImpedanceForceControl:
         self._onset_distance_m: float | None = None  # d_0 [m] of this contact
         self.contact_stiffness_N_per_m: float | None = None  # k_c measured at touch-down
         self.stiffness_factor = 1.0  # min(1, k_ref / k_c) on the tracking scales
-        self._highpass = [0.0, 0.0, 0.0, 0.0]  # two first-order high-pass stages (in, out)
+        self._highpass = (0.0, 0.0, 0.0)  # last reading, outputs of the two high-pass stages
         self.ringing_mean_square_N2 = 0.0  # of the high-passed reading, while tracking [N²]
 
     def _factor(self, tracking_scale: float) -> float:
@@ -191,7 +206,7 @@ class ImpedanceForceControl:
                 if self.tracking_share == 0.0:  # the hand-over starts
                     self.stiffness_factor = 1.0
                     self._measure_stiffness(normal_force_N, normal_distance_m)
-                    self._highpass = [normal_force_N, 0.0, 0.0, 0.0]
+                    self._highpass = (normal_force_N, 0.0, 0.0)
                     self.ringing_mean_square_N2 = 0.0
                 step = 1.0 if self.handover_s == 0.0 else dt / self.handover_s
                 self.tracking_share = min(1.0, self.tracking_share + step)
@@ -205,10 +220,10 @@ class ImpedanceForceControl:
         stages, so the ramps of a stiffness change pass as a constant) averaged over
         ``RINGING_WINDOW_S``, above ``RINGING_RMS_N`` squared."""
         a = 1.0 / (1.0 + 2.0 * pi * RINGING_HZ * dt)  # discrete first-order high-pass
-        h = self._highpass
-        y1 = a * (h[1] + normal_force_N - h[0])
-        y2 = a * (h[3] + y1 - h[2])
-        h[:] = [normal_force_N, y1, y1, y2]
+        reading, y1, y2 = self._highpass
+        y1_new = a * (y1 + normal_force_N - reading)
+        y2 = a * (y2 + y1_new - y1)  # the second stage's input is the first's output
+        self._highpass = (normal_force_N, y1_new, y2)
         w = dt / RINGING_WINDOW_S
         self.ringing_mean_square_N2 += w * (y2 * y2 - self.ringing_mean_square_N2)
         if self.ringing_mean_square_N2 > RINGING_RMS_N ** 2:
