@@ -34,6 +34,7 @@ from planners.programs import (
 )
 from planners.robot import RobotModel
 from planners.trajectory import OptimalTrajectory
+from planners.trajectory.pieces import FASTER_PIECES
 
 PATTERNS = ("raster", "weave")
 SOLVERS = ("pieces", "single")
@@ -50,12 +51,16 @@ class FinishSettings:
     torque_fraction: float = 0.7  # usable share of the URDF effort limits
     solver: str = "pieces"  # one of SOLVERS: split at the turns, or one problem
     workers: int = 2  # pieces planned side by side in local processes
+    faster_pieces: str = "slowed"  # one of pieces.FASTER_PIECES: slowed down, or planned again
 
     def __post_init__(self) -> None:
         if self.pattern not in PATTERNS:
             raise ValueError(f"pattern must be one of {PATTERNS}, got {self.pattern!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        if self.faster_pieces not in FASTER_PIECES:
+            raise ValueError(f"faster_pieces must be one of {FASTER_PIECES}, got "
+                             f"{self.faster_pieces!r}")
         if not isinstance(self.raster, RasterPattern):
             raise ValueError(f"raster must be a RasterPattern, got {self.raster!r}")
         for name, least in (("weave_count", 2), ("intervals_per_stage", 1), ("workers", 1)):
@@ -137,7 +142,9 @@ def finish_part(robot: RobotModel, workpiece: Workpiece,
         "path_length_m": run.path_length_m,
         "speed_mps": float(trajectory.speed_mps), "duration_s": float(trajectory.duration_s),
         "turn_time_s": turn_time, "plan_wall_s": plan_wall, "plan_solver": solver,
-        "plan_pieces": n_pieces, "run_wall_s": run.run_wall_s,
+        "plan_pieces": n_pieces,
+        "plan_faster_pieces": settings.faster_pieces if solver == "pieces" else None,
+        "run_wall_s": run.run_wall_s,
         "total_wall_s": time.perf_counter() - t_start, **run.metrics, **run.removal_figures,
         "preston_coefficient": model.preston_coefficient_m2_per_N,
         "pressure_distribution": model.pressure, "pattern": settings.pattern,
@@ -200,7 +207,8 @@ def _plan(robot: RobotModel, q: np.ndarray, on_pass: np.ndarray, settings: Finis
         try:
             trajectory = plan_program_in_pieces(
                 robot, q, on_pass, workers=settings.workers, executor=executor,
-                pieces=pieces, progress=lambda line: say(f"      {line}"), **options)
+                pieces=pieces, faster_pieces=settings.faster_pieces,
+                progress=lambda line: say(f"      {line}"), **options)
             return trajectory, "pieces", pieces.n_pieces
         except PlanningError as exc:
             say(f"      warning: planning in pieces failed ({exc}); planning the program as "

@@ -36,7 +36,8 @@ side) and, up to ``--single-max-waypoints``, as one problem (IPOPT's wall time l
 ``--single-max-s``): waypoints, passes, pieces, variables, iterations, solves, status, total,
 total per waypoint, v_d, T_f, turn time and the dense q̈ and speed checks.
 
-    python benchmarks/bench_planner.py --programs [--margins 0.10,0.06,0.04,0.02] [--json F]
+    python benchmarks/bench_planner.py --programs [--margins 0.10,0.06,0.04,0.02] [--json F] \
+        [--faster-pieces slowed,replanned] [--single-max-waypoints 450]
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ from planners.trajectory.collocation import (
     plan_time_optimal,
     spline_guess,
 )
+from planners.trajectory.pieces import FASTER_PIECES
 
 TORQUE_FRACTION = 0.7
 
@@ -287,6 +289,7 @@ def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
 @dataclass(frozen=True)
 class ProgramRow:
     solver: str  # "single" (one problem) or "pieces" (planners.trajectory.pieces)
+    faster_pieces: str  # pieces: FASTER_PIECES mode ("" for single)
     margin_m: float
     n_waypoints: int
     n_passes: int
@@ -305,10 +308,11 @@ class ProgramRow:
 
 
 def program_table(margins: list[float], intervals: int, workers: int, single_max_s: float,
-                  single_max_waypoints: int) -> list[ProgramRow]:
+                  single_max_waypoints: int,
+                  faster_pieces: tuple[str, ...] = ("slowed",)) -> list[ProgramRow]:
     """Raster programs on the UR10 blade (default pattern, ``margins`` from the part's edge),
-    each planned in pieces and, up to ``single_max_waypoints``, as one problem (IPOPT's wall
-    time limited to ``single_max_s``)."""
+    each planned in pieces (once per mode of ``faster_pieces``) and, up to
+    ``single_max_waypoints``, as one problem (IPOPT's wall time limited to ``single_max_s``)."""
     from planners.parts import default_workpiece
     from planners.programs import RasterPattern, raster_waypoints
     from planners.trajectory.pieces import plan_program_in_pieces, split_at_turns
@@ -320,15 +324,16 @@ def program_table(margins: list[float], intervals: int, workers: int, single_max
                                    RasterPattern(margin_m=margin))
         q, flags = program.q, program.raster.stage_on_pass()
         pieces = split_at_turns(flags)
-        runs = [("pieces", pieces.n_pieces)]
+        runs = [("pieces", pieces.n_pieces, mode) for mode in faster_pieces]
         if len(q) <= single_max_waypoints:
-            runs.append(("single", 1))
-        for solver, n_pieces in runs:
+            runs.append(("single", 1, ""))
+        for solver, n_pieces, mode in runs:
             t0 = time.perf_counter()
             if solver == "pieces":
                 traj = plan_program_in_pieces(robot, q, flags, workers=workers, pieces=pieces,
                                               intervals_per_stage=intervals,
-                                              torque_fraction=TORQUE_FRACTION)
+                                              torque_fraction=TORQUE_FRACTION,
+                                              faster_pieces=mode)
             else:
                 traj = plan_time_optimal(robot, q, intervals_per_stage=intervals,
                                          torque_fraction=TORQUE_FRACTION,
@@ -339,10 +344,11 @@ def program_table(margins: list[float], intervals: int, workers: int, single_max
             stage_time = np.diff(traj.t_grid[traj.waypoint_index])
             excess, spread = _program_dense_checks(robot, traj)
             rows.append(r := ProgramRow(
-                solver, margin, len(q), program.raster.n_passes, n_pieces, st.n_variables,
+                solver, mode, margin, len(q), program.raster.n_passes, n_pieces, st.n_variables,
                 st.iterations, st.solves, st.status, total, total / len(q), traj.speed_mps,
                 traj.duration_s, float(stage_time[~flags].sum()), excess, spread))
-            print(f"{r.margin_m:6.3f} {r.n_waypoints:5d} {r.n_passes:4d} {r.solver:6s} "
+            print(f"{r.margin_m:6.3f} {r.n_waypoints:5d} {r.n_passes:4d} "
+                  f"{r.solver + ('/' + mode if mode else ''):16s} "
                   f"{r.n_pieces:4d} {r.n_variables:7d} {r.iterations:6d} {r.solves:4d} "
                   f"{r.total_s:8.1f} {r.solve_per_waypoint_s:8.4f} {r.speed_mps:8.5f} "
                   f"{r.duration_s:8.3f} {r.turn_time_s:7.3f} {r.acceleration_excess_dense:6.3f} "
@@ -398,6 +404,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="program table: pieces planned side by side (default 2)")
     parser.add_argument("--single-max-s", type=float, default=600.0,
                         help="program table: IPOPT wall-time limit of the one-problem solve")
+    parser.add_argument("--faster-pieces", default="slowed",
+                        help="program table: comma-separated modes of plan_program_in_pieces's "
+                             "faster_pieces, each a run (e.g. slowed,replanned)")
     parser.add_argument("--single-max-waypoints", type=int, default=450,
                         help="program table: larger programs are planned in pieces only")
     args = parser.parse_args(argv)
@@ -409,12 +418,16 @@ def main(argv: list[str] | None = None) -> int:
             check_ipopt_options(trial)
     except PlanningError as exc:
         parser.error(f"--ipopt-option: {exc}")
+    modes = tuple(args.faster_pieces.split(","))
+    if not set(modes) <= set(FASTER_PIECES):
+        parser.error(f"--faster-pieces: each of {FASTER_PIECES}, got {args.faster_pieces!r}")
     if args.programs:
-        print(f"{'margin':>6s} {'N+1':>5s} {'pass':>4s} {'solver':6s} {'pcs':>4s} "
+        print(f"{'margin':>6s} {'N+1':>5s} {'pass':>4s} {'solver':16s} {'pcs':>4s} "
               f"{'vars':>7s} {'iter':>6s} {'slv':>4s} {'total':>8s} {'tot/wp':>8s} "
               f"{'v_d':>8s} {'T':>8s} {'turns':>7s} {'qdd_x':>6s} {'spread':>7s}  status")
         rows = program_table(args.margins, args.intervals_per_stage, args.workers,
-                             args.single_max_s, args.single_max_waypoints)
+                             args.single_max_s, args.single_max_waypoints,
+                             modes)
         print("UR10 blade rasters (default pattern), IPOPT + MUMPS with the planner's defaults "
               "(bounds between knots); times [s] wall on this machine, v_d [m/s]; turns: time "
               "in the turns [s]; qdd_x: max |q̈|/limit - 1 and spread: (max-min)/v_d of the tool "

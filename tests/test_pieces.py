@@ -71,6 +71,11 @@ def planned(robot, program):
 def test_pieces_join_into_a_feasible_point_of_the_single_problem(robot, program, planned):
     joined, _, pieces, flags = planned
     assert joined.stats.success and joined.stats.solves >= 2
+    _assert_feasible_point(robot, program, joined, pieces, flags)
+
+
+def _assert_feasible_point(robot, program, joined, pieces, flags):
+    """The joined plan against the single problem's constraints, independently (Pinocchio)."""
     # every waypoint at its grid node, rest at both ends and at the split waypoint
     np.testing.assert_allclose(joined.q_grid[joined.waypoint_index], program.q, atol=1e-8)
     for w in pieces.bounds:
@@ -133,6 +138,51 @@ def test_speed_limit_bounds_v_d_and_the_start_is_a_slowed_solution(robot, progra
     assert slowed.duration_s > single.duration_s
     # from the slowed solution IPOPT has little left to do
     assert slowed.stats.iterations < single.stats.iterations
+
+
+def test_a_faster_piece_is_slowed_down_to_the_common_speed(robot, planned):
+    """``_slowed``: the same path in time t / r (r = v_d / v_c), q̇ × r, q̈ × r², and the
+    torque an independent Pinocchio RNEA of those, which is g(q) + r² (τ − g(q)): between the
+    gravity torque and the planned one (so within the bound wherever both are)."""
+    from planners.trajectory.dynamics import build_dynamics
+    from planners.trajectory.pieces import _slowed
+
+    _, single, _, _ = planned
+    r = 0.8
+    slowed = _slowed(build_dynamics(robot.model, robot.tcp_frame_id), single,
+                     r * single.speed_mps)
+    assert slowed.speed_mps == pytest.approx(r * single.speed_mps, rel=1e-15)
+    assert slowed.duration_s == pytest.approx(single.duration_s / r, rel=1e-12)
+    t = single.dense_times(7)
+    np.testing.assert_allclose(slowed.sample(t / r).q, single.sample(t).q, atol=1e-12)
+    np.testing.assert_allclose(slowed.sample(t / r).qd, r * single.sample(t).qd, atol=1e-12)
+    data = robot.new_data()
+    for q, qd, qdd, tau, tau0 in zip(slowed.q_grid, slowed.qd_grid, slowed.qdd_grid,
+                                     slowed.tau_grid, single.tau_grid, strict=True):
+        np.testing.assert_allclose(tau, pin.rnea(robot.model, data, q, qd, qdd), atol=1e-9)
+        gravity = pin.computeGeneralizedGravity(robot.model, data, q)
+        np.testing.assert_allclose(tau, gravity + r**2 * (tau0 - gravity), atol=1e-9)
+    speed = np.array([np.linalg.norm(robot.tcp_jacobian_world(q, data)[:3] @ qd)
+                      for q, qd in zip(slowed.q_grid, slowed.qd_grid, strict=True)])
+    np.testing.assert_allclose(speed, slowed.tcp_speed_grid_mps, rtol=1e-9, atol=1e-12)
+
+
+def test_a_slowed_piece_that_breaks_the_torque_bound_is_planned_again(robot, program,
+                                                                      planned, monkeypatch):
+    """Where the slowed piece would leave the torque bound (forced here), it is planned again
+    with v_d bounded, from its solution: the plan is the same feasible point, one solve more."""
+    import planners.trajectory.pieces as program_planning
+
+    joined, _, pieces, flags = planned
+    monkeypatch.setattr(program_planning, "_within_torque", lambda trajectory, tau_max: False)
+    lines = []
+    again = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
+                                   intervals_per_stage=N_INTERVALS, between_knots=False,
+                                   progress=lines.append)
+    assert again.stats.solves == joined.stats.solves + 1
+    assert any("v_d <= " in line for line in lines)
+    assert again.speed_mps == pytest.approx(joined.speed_mps, rel=_SPEED_RTOL)
+    np.testing.assert_allclose(again.q_grid[again.waypoint_index], program.q, atol=1e-8)
 
 
 def test_the_multipliers_carried_give_the_plan_of_the_trajectory_alone(robot, program,
@@ -205,6 +255,77 @@ def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, progra
     with pytest.raises(PlanningError, match="piece 0 of the program: IPOPT failed"):
         plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
                                intervals_per_stage=N_INTERVALS, between_knots=False)
+
+
+def test_shifted_moves_a_solution_onto_another_pieces_waypoints(robot, planned):
+    """``_shifted``: the waypoints of the target exactly at their grid nodes, the grid, q̇, q̈
+    and the multipliers untouched (a start for IPOPT)."""
+    from planners.trajectory.pieces import _shifted
+
+    _, single, _, _ = planned
+    target = single.q_grid[single.waypoint_index] + np.linspace(0.0, 0.01, 6)
+    moved = _shifted(single, target)
+    np.testing.assert_allclose(moved.q_grid[moved.waypoint_index], target, atol=1e-15)
+    assert moved.t_grid is single.t_grid and moved.qd_grid is single.qd_grid
+    assert moved.warm_start is single.warm_start
+    # between the waypoints the shift is linear in the grid index: q_mid moved by the mean of
+    # its nodes' shifts
+    shift = moved.q_grid - single.q_grid
+    np.testing.assert_allclose(moved.q_mid - single.q_mid, 0.5 * (shift[:-1] + shift[1:]),
+                               atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def five_pieces(robot):
+    """Five passes of 12 stages, turns of 4: pieces 1, 2, 3 have the same stages."""
+    pattern = RasterPattern(step_over_m=0.006, margin_m=0.105, waypoint_spacing_m=0.05,
+                            direction_rad=0.5 * np.pi, turn_waypoints=3)
+    program = raster_waypoints(robot, default_workpiece("ur10", "blade"), pattern)
+    flags = program.raster.stage_on_pass()
+    pieces = split_at_turns(flags, min_stages=4)
+    assert pieces.n_pieces == 5
+    return program, flags, pieces
+
+
+def test_pieces_start_from_the_pass_before_in_the_same_direction(robot, five_pieces,
+                                                                  monkeypatch):
+    """Piece 3 starts from piece 1's solution moved onto its waypoints (the only pair of the
+    same stages two apart); the slowest piece is planned again from the starts it has not
+    had; the plan is a feasible point of the single problem at the slowest piece's speed."""
+    import planners.trajectory.pieces as program_planning
+
+    program, flags, pieces = five_pieces
+    real = program_planning._plan_piece
+    calls = []
+
+    def recorded(robot_, job):
+        result = real(robot_, job)
+        calls.append((job, result))
+        return result
+
+    monkeypatch.setattr(program_planning, "_plan_piece", recorded)
+    joined = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
+                                    intervals_per_stage=N_INTERVALS, between_knots=False)
+    first = calls[:5]
+    b = pieces.bounds
+    for i, (job, _) in enumerate(first):  # in order, one per piece
+        np.testing.assert_array_equal(job["waypoints_q"], program.q[b[i]:b[i + 1] + 1])
+    started = [i for i, (job, _) in enumerate(first) if "initial_trajectory" in job]
+    assert started == [3]
+    start = first[3][0]["initial_trajectory"]
+    piece_1 = first[1][1]
+    np.testing.assert_allclose(start.q_grid[start.waypoint_index], program.q[b[3]:b[4] + 1],
+                               atol=1e-12)
+    np.testing.assert_array_equal(start.qd_grid, piece_1.qd_grid)
+    # planned again: only the slowest piece of the first round, and from other starts
+    slowest = int(np.argmin([result.speed_mps for _, result in first]))
+    for job, _ in calls[5:]:
+        np.testing.assert_array_equal(job["waypoints_q"], program.q[b[slowest]:b[slowest + 1] + 1])
+    # v_d: the slowest piece's fastest solution, or the next slowest piece
+    best = [max(r.speed_mps for job, r in calls if np.array_equal(
+        job["waypoints_q"], program.q[b[i]:b[i + 1] + 1])) for i in range(5)]
+    assert joined.speed_mps == pytest.approx(min(best), rel=_SPEED_RTOL)
+    _assert_feasible_point(robot, program, joined, pieces, flags)
 
 
 def test_bad_program_input_is_named(robot, program):

@@ -37,7 +37,7 @@ from baselines.cli.common import fail, positive_int, unit_fraction
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from baselines.cli.waypoints import add_part_arguments
-    from baselines.finishing import PATTERNS, SOLVERS, FinishSettings
+    from baselines.finishing import FASTER_PIECES, PATTERNS, SOLVERS, FinishSettings
     from baselines.output_folder import OUTPUT_MARKER
     from planners.programs import TURN_SHAPES, RasterPattern
     from planners.robot import ROBOT_URDFS
@@ -83,6 +83,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "side by side, one v_d (planners.trajectory.pieces; the tool stops in "
                         "the split turns), falling back to single with a warning where that "
                         "fails or the program has no turn to split; single: one problem")
+    p.add_argument("--faster-pieces", default=settings.faster_pieces, choices=FASTER_PIECES,
+                   help="with --solver pieces, the pieces planned faster than the slowest: "
+                        "slowed (default) down to its v_d (no solve; their turns take longer), "
+                        "or replanned at it (minimum T_f, one more solve each)")
     p.add_argument("--workers", type=positive_int, default=settings.workers,
                    help=f"pieces planned side by side in processes (default {settings.workers})")
     p.add_argument("--address", default=None, metavar="ADDRESS",
@@ -123,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
                                  waypoint_spacing_m=args.waypoint_spacing,
                                  gap_size_m=args.gap_size, fill_gaps=args.fill_gaps),
             intervals_per_stage=args.intervals_per_stage, torque_fraction=args.torque_fraction,
-            solver=args.solver, workers=args.workers,
+            solver=args.solver, workers=args.workers, faster_pieces=args.faster_pieces,
             **({} if args.count is None else {"weave_count": args.count}))
         robot = load_robot(args.robot)
         workpiece = workpiece_from_args(args)

@@ -118,6 +118,7 @@ from planners.trajectory.nlp_blocks import (
 from planners.worker_pool import interruptible
 
 DT_BOUNDS_S = (1e-4, 0.2)  # paper's bounds on Δt_p [s]
+DEFAULT_TORQUE_FRACTION = 0.7  # usable share of the URDF effort limits (paper: 0.7)
 _CURVATURE_SAMPLES = 10  # dense samples per interval of the curvature check
 _CURVATURE_SLACK = 0.02  # relative excess of the dense curvature that adds rows
 _CURVATURE_MIN_SPEED = 0.05  # the check skips samples slower than this fraction of v_d
@@ -244,7 +245,7 @@ def plan_time_optimal(
     waypoints_q: np.ndarray,
     *,
     intervals_per_stage: int | Sequence[int] = 10,
-    torque_fraction: float = 0.7,
+    torque_fraction: float = DEFAULT_TORQUE_FRACTION,
     dt_bounds_s: tuple[float, float] = DT_BOUNDS_S,
     ramp_end_stages: bool = True,
     constant_speed_stages: Sequence[bool] | np.ndarray | None = None,

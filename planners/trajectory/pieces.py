@@ -7,15 +7,29 @@ every piece), the pieces are coupled only through v_d:
 1. every piece is planned on its own (``plan_time_optimal``, pieces side by side in worker
    processes), each with its own largest speed v_c, its first solve without speed band rows
    (``speed_band_edges=False``: on the raster pieces the dense check asks for them on every
-   interval anyway); a piece whose solve fails is planned again
+   interval anyway). A piece starts from the solution of the piece two before it (the pass
+   before in the same direction, the same stages) moved onto its waypoints, with that solve's
+   multipliers (``_shifted``): neighbouring passes are near copies of each other, and IPOPT
+   then needs a fraction of the iterations (measured: docs/planner.md, "Chained pieces");
+   the pieces form two chains that run side by side (``_predecessors``), the same for any
+   number of workers, so the plan is too. IPOPT finds local optima and which one depends on
+   the start, so the piece that sets v_d is planned again from the starts it has not had
+   (the guess, the pieces two before and after it) and keeps its fastest solution
+   (``_improve_the_slowest``). A piece
+   whose solve fails is planned again
    with v_d bounded by the slowest speed of the others, from the guess slowed to it (IPOPT
    from the plain guess ended in "Restoration_Failed" on the first piece of the cylinder's
    raster at a 60 mm margin, and solved so);
-2. v_d = min_c v_c, and the pieces planned faster are planned again with v_d bounded by it
-   (``speed_limit_mps``; minimum time puts v_d on the bound), each from its previous solution
-   slowed down to it, with that solve's multipliers and lazy rows (``initial_trajectory``:
-   fewer iterations than from the slowed solution alone; measured: docs/planner.md,
-   "Adopted"), until all agree within ``_SPEED_RTOL``;
+2. v_d = min_c v_c, and each piece planned faster is slowed down uniformly to it
+   (``_slowed``: t / r, q̇ × r, q̈ × r², r = v_d / v_c): the speed equality holds at v_d, the
+   free stages stay ≤ v_d, the path (tube, curvature, eq. 7's l_p = v_d n_p Δt_p) is the
+   same, and RNEA(q, r q̇, r² q̈) = g(q) + r² (τ − g(q)) lies between the gravity torque and
+   the planned one, so it keeps the torque bound wherever gravity alone does (checked; a piece
+   that breaks it is planned again with v_d bounded by it, ``speed_limit_mps``, from its
+   solution slowed down, with that solve's multipliers, until all agree within
+   ``_SPEED_RTOL``). Slowed down, a piece's turns are slower than a solve at v_d would make
+   them (that solve minimizes T_f again: measured in docs/planner.md, "Slowed pieces");
+   ``faster_pieces="replanned"`` plans every faster piece again so;
 3. the pieces are joined at their shared rest nodes.
 
 Every piece holds the tool to its pieces of the whole program's waypoint curve
@@ -49,13 +63,19 @@ from planners.trajectory import (
     distance_to_curve,
     waypoint_curve,
 )
-from planners.trajectory.collocation import plan_time_optimal, validate_waypoints
+from planners.trajectory.collocation import (
+    DEFAULT_TORQUE_FRACTION,
+    plan_time_optimal,
+    validate_waypoints,
+)
 from planners.trajectory.dynamics import build_dynamics
 from planners.worker_pool import process_pool
 
+FASTER_PIECES = ("slowed", "replanned")  # what becomes of the pieces faster than the slowest
 MIN_STAGES_PER_PIECE = 8  # a split is skipped where it would leave a shorter piece
 _SPEED_RTOL = 1e-4  # pieces whose v_d is this much above the slowest one's are planned again
-_MAX_ROUNDS = 3  # rounds of planning the faster pieces again
+_MAX_ROUNDS = 3  # rounds of slowing down (or planning again) the faster pieces
+_IMPROVE_ROUNDS = 3  # rounds of planning the slowest piece again from other starts
 
 
 @dataclass(frozen=True)
@@ -107,6 +127,7 @@ def plan_program_in_pieces(
     executor: concurrent.futures.Executor | None = None,
     pieces: ProgramPieces | None = None,
     intervals_per_stage: int = 10,
+    faster_pieces: str = "slowed",
     progress: Callable[[str], None] | None = None,
     **planner_options,
 ) -> OptimalTrajectory:
@@ -115,7 +136,10 @@ def plan_program_in_pieces(
     processes (1: in this process), or as tasks of ``executor`` where one is given (any
     ``concurrent.futures.Executor``, e.g. Ray tasks on a cluster: ``workers`` is then unused;
     the pieces and their rounds are the same, so is the plan); ``progress`` receives a line
-    per planned piece.
+    per planned piece. ``faster_pieces`` (one of ``FASTER_PIECES``): ``"slowed"`` (default)
+    slows the pieces planned faster than the slowest down to its v_d (module docstring, 2.),
+    ``"replanned"`` plans each of them again with v_d bounded by it, from its solution slowed
+    down: minimum T_f at that v_d (faster turns), at the cost of those solves.
     ``planner_options`` go to every ``plan_time_optimal``
     call (not ``constant_speed_stages``, ``speed_limit_mps``, ``initial_trajectory``,
     ``tool_curve``: set per piece; ``speed_band_edges`` is ``False`` unless given).
@@ -132,6 +156,9 @@ def plan_program_in_pieces(
     for key in ("constant_speed_stages", "speed_limit_mps", "initial_trajectory", "tool_curve"):
         if key in planner_options:
             raise PlanningError(f"plan_program_in_pieces sets {key} per piece; do not pass it")
+    if faster_pieces not in FASTER_PIECES:
+        raise PlanningError(f"faster_pieces must be one of {FASTER_PIECES}, got "
+                            f"{faster_pieces!r}")
     if not isinstance(workers, int) or workers < 1:
         raise PlanningError(f"workers must be a positive int, got {workers!r}")
     if not isinstance(intervals_per_stage, (int, np.integer)) or intervals_per_stage < 1:
@@ -161,8 +188,11 @@ def plan_program_in_pieces(
     with (_pool(workers, len(jobs)) if executor is None
           else contextlib.nullcontext(executor)) as pool:
         failed: dict[int, PlanningError] = {}
-        final = _run(pool, robot, jobs, list(range(len(jobs))), progress, "free", failed)
+        final, starts = _run_chained(pool, min(workers, len(jobs)) if executor is None
+                                     else len(jobs), robot, jobs, progress, failed)
         all_solves = [t for t in final if t is not None]
+        if all_solves:
+            all_solves += _improve_the_slowest(pool, robot, jobs, final, starts, progress)
         if failed:  # again from the guess slowed to the slowest speed so far, v_d bounded
             if not all_solves:
                 raise failed[min(failed)]
@@ -173,9 +203,18 @@ def plan_program_in_pieces(
             all_solves += retried
             for i, t in zip(again, retried, strict=True):
                 final[i] = t
-        for _ in range(_MAX_ROUNDS):  # the faster pieces again, their v_d bounded by the min
+        dyn = build_dynamics(robot.model, robot.tcp_frame_id)
+        tau_max = options.get("torque_fraction", DEFAULT_TORQUE_FRACTION) * robot.effort_limits
+        for _ in range(_MAX_ROUNDS):  # the faster pieces slowed down to the slowest one
             speed = min(t.speed_mps for t in final)
-            again = [i for i, t in enumerate(final) if t.speed_mps > speed * (1.0 + _SPEED_RTOL)]
+            again = []
+            for i, t in enumerate(final):
+                if t.speed_mps > speed * (1.0 + _SPEED_RTOL):
+                    slowed = _slowed(dyn, t, speed)
+                    if faster_pieces == "slowed" and _within_torque(slowed, tau_max):
+                        final[i] = slowed
+                    else:  # planned again, v_d bounded
+                        again.append(i)
             if not again:
                 break
             limited = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed,
@@ -194,6 +233,30 @@ def _curve_pieces(curve: CubicSpline, a: int, b: int) -> CubicSpline:
     """The pieces a … b−1 of ``curve`` (stages a … b−1 of the program)."""
     return CubicSpline.construct_fast(curve.c[:, a:b].copy(), curve.x[a:b + 1].copy(),
                                       extrapolate=True)
+
+
+def _slowed(dyn, trajectory: OptimalTrajectory, speed_mps: float) -> OptimalTrajectory:
+    """``trajectory`` slowed down uniformly to v_d = ``speed_mps`` (module docstring, 2.): the
+    same path, t / r, q̇ × r, q̈ × r² (r = v_d / v_c), the torques RNEA of those."""
+    r = speed_mps / trajectory.speed_mps
+
+    def torques(q, qd, qdd):
+        return np.asarray(dyn.rnea.map(q.shape[0])(q.T, qd.T, qdd.T)).T
+
+    qd_grid, qdd_grid = r * trajectory.qd_grid, r**2 * trajectory.qdd_grid
+    qd_mid, qdd_mid = r * trajectory.qd_mid, r**2 * trajectory.qdd_mid
+    return replace(
+        trajectory, speed_mps=float(speed_mps), stage_dt_s=trajectory.stage_dt_s / r,
+        t_grid=trajectory.t_grid / r, qd_grid=qd_grid, qdd_grid=qdd_grid, qd_mid=qd_mid,
+        qdd_mid=qdd_mid, tau_grid=torques(trajectory.q_grid, qd_grid, qdd_grid),
+        tau_mid=torques(trajectory.q_mid, qd_mid, qdd_mid),
+        tcp_speed_grid_mps=r * trajectory.tcp_speed_grid_mps, warm_start=None)
+
+
+def _within_torque(trajectory: OptimalTrajectory, tau_max: np.ndarray) -> bool:
+    """|τ| ≤ ``tau_max`` at the grid points and midpoints (the planner's rows)."""
+    return bool(np.all(np.abs(trajectory.tau_grid) <= tau_max)
+                and np.all(np.abs(trajectory.tau_mid) <= tau_max))
 
 
 def _plan_piece(robot: RobotModel, job: dict) -> OptimalTrajectory:
@@ -233,11 +296,7 @@ def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
         results[i] = trajectory
         if progress is not None:
             finished = sum(r is not None for r in results) + len(failed or ())
-            status = trajectory.stats.status
-            progress(f"piece {names[i]} ({label}): v_d {trajectory.speed_mps:.4f} m/s, "
-                     f"{trajectory.stats.iterations} iterations"
-                     f"{'' if status == 'Solve_Succeeded' else ', ' + status}"
-                     f" [{finished}/{len(jobs)}]")
+            progress(f"{_progress_line(names[i], trajectory, label)} [{finished}/{len(jobs)}]")
 
     if pool is None:
         for i, job in enumerate(jobs):
@@ -253,6 +312,148 @@ def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
             future.cancel()
         raise
     return results
+
+
+def _predecessors(jobs: list[dict]) -> list[int | None]:
+    """Piece i's start: piece i − 2 (the pass before in the same direction) where the two have
+    the same stages (flags and stage count), else ``None`` (the spline guess). Two chains side
+    by side (even and odd pieces), the same for any number of workers."""
+    return [i - 2 if i >= 2 and np.array_equal(jobs[i - 2]["constant_speed_stages"],
+                                               job["constant_speed_stages"]) else None
+            for i, job in enumerate(jobs)]
+
+
+def _shifted(trajectory: OptimalTrajectory, waypoints_q: np.ndarray) -> OptimalTrajectory:
+    """``trajectory`` (a piece's solution, with its multipliers) moved onto another piece's
+    waypoints of the same stages: q + Δ(t), Δ the waypoints' difference interpolated linearly
+    in the grid index between them; q̇, q̈, the time grid and the multipliers as they are. A
+    start for IPOPT (``initial_trajectory``), not a feasible trajectory."""
+    index = trajectory.waypoint_index
+    delta = waypoints_q - trajectory.q_grid[index]
+
+    def at(points):
+        return np.stack([np.interp(points, index, delta[:, j]) for j in range(delta.shape[1])],
+                        axis=1)
+
+    nodes = np.arange(trajectory.t_grid.size, dtype=float)
+    return replace(trajectory, q_grid=trajectory.q_grid + at(nodes),
+                   q_mid=trajectory.q_mid + at(nodes[:-1] + 0.5))
+
+
+def _run_chained(pool, parallel: int, robot: RobotModel, jobs: list[dict],
+                 progress: Callable[[str], None] | None,
+                 failed: dict[int, PlanningError]
+                 ) -> tuple[list[OptimalTrajectory | None], list[set]]:
+    """The first round (module docstring, 1.): each piece started from its predecessor's
+    solution shifted onto its waypoints (``_predecessors``, ``_shifted``), or from the guess
+    where it has none or its predecessor failed; up to ``parallel`` pieces at a time in
+    ``pool`` (``None``: in order in this process). Results in job order, a failed piece's
+    error in ``failed``, and each piece's starts so far (a set of ``_start_key``)."""
+    before = _predecessors(jobs)
+    after: dict[int, int] = {j: i for i, j in enumerate(before) if j is not None}
+    results: list[OptimalTrajectory | None] = [None] * len(jobs)
+    ready = [i for i, j in enumerate(before) if j is None]
+    running: dict = {}
+    starts: list[set] = [set() for _ in jobs]
+
+    def job_of(i: int) -> dict:
+        start = None if before[i] is None or results[before[i]] is None else before[i]
+        starts[i].add(_start_key(start, results))
+        return _started_from(jobs[i], None if start is None else results[start])
+
+    def done(i: int, outcome) -> None:
+        results[i] = _run_one(i, outcome, progress, "free", failed)
+        finished = sum(r is not None for r in results) + len(failed)
+        if results[i] is not None and progress is not None:
+            progress(f"{_progress_line(i, results[i], 'free')} [{finished}/{len(jobs)}]")
+        if i in after:
+            ready.append(after[i])
+            ready.sort()
+
+    try:
+        while ready or running:
+            while ready and (pool is None or len(running) < parallel):
+                i = ready.pop(0)
+                job = job_of(i)
+                if pool is None:
+                    done(i, lambda job=job: _plan_piece(robot, job))
+                else:
+                    running[pool.submit(_plan_piece, robot, job)] = i
+            if running:
+                finished, _ = concurrent.futures.wait(
+                    running, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in sorted(finished, key=lambda f: running[f]):
+                    done(running.pop(future), future.result)
+    except BaseException:
+        for future in running:  # a failed plan: drop the queued ones
+            future.cancel()
+        raise
+    return results, starts
+
+
+def _start_key(start: int | None, results: list[OptimalTrajectory | None]) -> tuple:
+    """A start: the guess (``None``), or piece ``start``'s solution as it is now."""
+    return (None,) if start is None else (start, results[start].speed_mps,
+                                          results[start].duration_s)
+
+
+def _started_from(job: dict, start: OptimalTrajectory | None) -> dict:
+    """``job`` started from ``start`` (another piece's solution) shifted onto its waypoints,
+    or from the guess (``None``)."""
+    if start is None:
+        return job
+    return {**job, "initial_trajectory": _shifted(start, job["waypoints_q"])}
+
+
+def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
+                         final: list[OptimalTrajectory | None], starts: list[set],
+                         progress: Callable[[str], None] | None) -> list[OptimalTrajectory]:
+    """The piece that sets v_d planned again from the starts it has not had (the guess, and
+    the solutions of the pieces two before and after it with the same stages, shifted, as
+    they are now): IPOPT finds local optima, and which one depends on the start. The fastest
+    solution is kept (``final`` in place); repeated while that raises the slowest speed, at
+    most ``_IMPROVE_ROUNDS`` times. Returns the extra solves."""
+    extra: list[OptimalTrajectory] = []
+    for _ in range(_IMPROVE_ROUNDS):
+        solved = [i for i, t in enumerate(final) if t is not None]
+        i = min(solved, key=lambda k: final[k].speed_mps)
+        options = [s for s in (None, i - 2, i + 2) if (
+            s is None or (0 <= s < len(jobs) and final[s] is not None and np.array_equal(
+                jobs[s]["constant_speed_stages"], jobs[i]["constant_speed_stages"])))
+            and _start_key(s, final) not in starts[i]]
+        if not options:
+            break
+        starts[i].update(_start_key(s, final) for s in options)
+        outcomes = _run(pool, robot, [_started_from(jobs[i], None if s is None else final[s])
+                                      for s in options], [i] * len(options), progress,
+                        "again from " + ", ".join("the guess" if s is None else f"piece {s}"
+                                                  for s in options), {})
+        tried = [t for t in outcomes if t is not None]
+        extra += tried
+        best = max(tried, key=lambda t: t.speed_mps, default=None)
+        if best is None or best.speed_mps <= final[i].speed_mps:
+            break
+        final[i] = best
+    return extra
+
+
+def _run_one(index: int, outcome, progress: Callable[[str], None] | None, label: str,
+             failed: dict[int, PlanningError]) -> OptimalTrajectory | None:
+    """Piece ``index``'s result, or ``None`` with its error kept in ``failed``."""
+    try:
+        return _piece_or_error(index, outcome)
+    except PlanningError as exc:
+        failed[index] = exc
+        if progress is not None:
+            progress(f"{exc} ({label})")
+        return None
+
+
+def _progress_line(index: int, trajectory: OptimalTrajectory, label: str) -> str:
+    status = trajectory.stats.status
+    return (f"piece {index} ({label}): v_d {trajectory.speed_mps:.4f} m/s, "
+            f"{trajectory.stats.iterations} iterations"
+            f"{'' if status == 'Solve_Succeeded' else ', ' + status}")
 
 
 def _piece_or_error(index: int, result) -> OptimalTrajectory:

@@ -10,6 +10,7 @@ import pinocchio as pin
 
 from planners.robot import RobotModel
 from planners.trajectory import OptimalTrajectory, distance_to_curve, waypoint_curve
+from planners.trajectory.collocation import DEFAULT_TORQUE_FRACTION
 
 ACCELERATION_SLACK = 0.05  # dense |q̈| may exceed its bound by this share (between knots)
 SPEED_SPREAD = 0.02  # (max − min) / v_d of the tool speed on the constant-speed stages
@@ -52,7 +53,8 @@ class DenseChecks:
 
 
 def dense_checks(robot: RobotModel, trajectory: OptimalTrajectory, waypoints_q: np.ndarray,
-                 torque_fraction: float = 0.7, samples_per_interval: int = 10) -> DenseChecks:
+                 torque_fraction: float = DEFAULT_TORQUE_FRACTION,
+                 samples_per_interval: int = 10) -> DenseChecks:
     """The checks on ``samples_per_interval`` samples of every grid interval of
     ``trajectory.sample`` (eq. 12) against ``robot``'s limits and ``waypoints_q``."""
     t = trajectory.dense_times(samples_per_interval)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from planners.errors import PlanningError
-from planners.trajectory.collocation import DT_BOUNDS_S, CurvatureBound
+from planners.trajectory.collocation import DEFAULT_TORQUE_FRACTION, DT_BOUNDS_S, CurvatureBound
 
 
 def _default_curvature() -> CurvatureBound:
@@ -53,7 +53,7 @@ class PathParameterOptions:
     intervals_per_stage: int = 4
     ramp_intervals: int = 10
     ramp_degree: int = 7
-    torque_fraction: float = 0.7
+    torque_fraction: float = DEFAULT_TORQUE_FRACTION
     path_tolerance_m: float = 1e-3
     curvature_bound: CurvatureBound | None = field(default_factory=_default_curvature)
     dt_bounds_s: tuple[float, float] = DT_BOUNDS_S
