@@ -317,6 +317,7 @@ def test_pieces_start_from_the_pass_before_in_the_same_direction(robot, five_pie
     np.testing.assert_allclose(start.q_grid[start.waypoint_index], program.q[b[3]:b[4] + 1],
                                atol=1e-12)
     np.testing.assert_array_equal(start.qd_grid, piece_1.qd_grid)
+    assert first[3][0]["max_iterations"] == program_planning._WARM_MAX_ITERATIONS
     # planned again: only the slowest piece of the first round, and from other starts
     slowest = int(np.argmin([result.speed_mps for _, result in first]))
     for job, _ in calls[5:]:
@@ -325,6 +326,35 @@ def test_pieces_start_from_the_pass_before_in_the_same_direction(robot, five_pie
     best = [max(r.speed_mps for job, r in calls if np.array_equal(
         job["waypoints_q"], program.q[b[i]:b[i + 1] + 1])) for i in range(5)]
     assert joined.speed_mps == pytest.approx(min(best), rel=_SPEED_RTOL)
+    _assert_feasible_point(robot, program, joined, pieces, flags)
+
+
+def test_a_piece_whose_start_fails_is_planned_from_the_guess(robot, five_pieces, monkeypatch):
+    """Piece 3's solve from piece 1's solution fails (forced): it is planned again from the
+    spline guess, unbounded, and the plan goes on."""
+    import planners.trajectory.pieces as program_planning
+
+    program, flags, pieces = five_pieces
+    real = program_planning._plan_piece
+    calls = []
+
+    def warm_fails(robot_, job):
+        calls.append(job)
+        if "initial_trajectory" in job and len(calls) <= 5:
+            raise PlanningError("IPOPT failed with status Maximum_Iterations_Exceeded (test)")
+        return real(robot_, job)
+
+    monkeypatch.setattr(program_planning, "_plan_piece", warm_fails)
+    lines = []
+    joined = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
+                                    intervals_per_stage=N_INTERVALS, between_knots=False,
+                                    progress=lines.append)
+    b = pieces.bounds
+    tries = [job for job in calls if np.array_equal(job["waypoints_q"],
+                                                     program.q[b[3]:b[4] + 1])]
+    assert "initial_trajectory" in tries[0] and "initial_trajectory" not in tries[1]
+    assert "speed_limit_mps" not in tries[1]
+    assert any("piece 3 of the program: IPOPT failed" in line for line in lines)
     _assert_feasible_point(robot, program, joined, pieces, flags)
 
 

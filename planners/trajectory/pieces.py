@@ -8,18 +8,17 @@ every piece), the pieces are coupled only through v_d:
    processes), each with its own largest speed v_c, its first solve without speed band rows
    (``speed_band_edges=False``: on the raster pieces the dense check asks for them on every
    interval anyway). A piece starts from the solution of the piece two before it (the pass
-   before in the same direction, the same stages) moved onto its waypoints, with that solve's
-   multipliers (``_shifted``): neighbouring passes are near copies of each other, and IPOPT
-   then needs a fraction of the iterations (measured: docs/planner.md, "Chained pieces");
-   the pieces form two chains that run side by side (``_predecessors``), the same for any
-   number of workers, so the plan is too. IPOPT finds local optima and which one depends on
-   the start, so the piece that sets v_d is planned again from the starts it has not had
-   (the guess, the pieces two before and after it) and keeps its fastest solution
-   (``_improve_the_slowest``). A piece
-   whose solve fails is planned again
-   with v_d bounded by the slowest speed of the others, from the guess slowed to it (IPOPT
-   from the plain guess ended in "Restoration_Failed" on the first piece of the cylinder's
-   raster at a 60 mm margin, and solved so);
+   before in the same direction, the same stages) moved onto its waypoints, with that
+   solve's multipliers (``_shifted``): neighbouring passes are near copies of each other,
+   and IPOPT then needs a fraction of the iterations. The pieces form two chains that run
+   side by side (``_predecessors``), the same for any number of workers, so the plan is too.
+   IPOPT finds local optima and which one depends on the start, so the piece that sets v_d
+   is planned again from the starts it has not had (the guess, the pieces two before and
+   after it) and keeps its fastest solution (``_improve_the_slowest``). A piece whose solve
+   fails is planned again with v_d bounded by the slowest speed of the others, from the
+   guess slowed to it (IPOPT from the plain guess ended in "Restoration_Failed" on the first
+   piece of the cylinder's raster at a 60 mm margin, and solved so). Measured: docs/planner.md,
+   "Chained pieces and slowed pieces";
 2. v_d = min_c v_c, and each piece planned faster is slowed down uniformly to it
    (``_slowed``: t / r, q̇ × r, q̈ × r², r = v_d / v_c): the speed equality holds at v_d, the
    free stages stay ≤ v_d, the path (tube, curvature, eq. 7's l_p = v_d n_p Δt_p) is the
@@ -28,8 +27,8 @@ every piece), the pieces are coupled only through v_d:
    that breaks it is planned again with v_d bounded by it, ``speed_limit_mps``, from its
    solution slowed down, with that solve's multipliers, until all agree within
    ``_SPEED_RTOL``). Slowed down, a piece's turns are slower than a solve at v_d would make
-   them (that solve minimizes T_f again: measured in docs/planner.md, "Slowed pieces");
-   ``faster_pieces="replanned"`` plans every faster piece again so;
+   them (that solve minimizes T_f again); ``faster_pieces="replanned"`` plans every faster
+   piece again so;
 3. the pieces are joined at their shared rest nodes.
 
 Every piece holds the tool to its pieces of the whole program's waypoint curve
@@ -75,6 +74,9 @@ FASTER_PIECES = ("slowed", "replanned")  # what becomes of the pieces faster tha
 MIN_STAGES_PER_PIECE = 8  # a split is skipped where it would leave a shorter piece
 _SPEED_RTOL = 1e-4  # pieces whose v_d is this much above the slowest one's are planned again
 _MAX_ROUNDS = 3  # rounds of slowing down (or planning again) the faster pieces
+# a piece started from another's solution needs a fraction of a start from the guess; one
+# that runs past this many iterations is planned from the guess instead
+_WARM_MAX_ITERATIONS = 300
 _IMPROVE_ROUNDS = 3  # rounds of planning the slowest piece again from other starts
 
 
@@ -345,10 +347,11 @@ def _run_chained(pool, parallel: int, robot: RobotModel, jobs: list[dict],
                  failed: dict[int, PlanningError]
                  ) -> tuple[list[OptimalTrajectory | None], list[set]]:
     """The first round (module docstring, 1.): each piece started from its predecessor's
-    solution shifted onto its waypoints (``_predecessors``, ``_shifted``), or from the guess
-    where it has none or its predecessor failed; up to ``parallel`` pieces at a time in
-    ``pool`` (``None``: in order in this process). Results in job order, a failed piece's
-    error in ``failed``, and each piece's starts so far (a set of ``_start_key``)."""
+    solution shifted onto its waypoints (``_predecessors``, ``_shifted``; at most
+    ``_WARM_MAX_ITERATIONS`` iterations, and where that fails once more from the guess), or
+    from the guess where it has none or its predecessor failed; up to ``parallel`` pieces at
+    a time in ``pool`` (``None``: in order in this process). Results in job order, a failed
+    piece's error in ``failed``, and each piece's starts so far (a set of ``_start_key``)."""
     before = _predecessors(jobs)
     after: dict[int, int] = {j: i for i, j in enumerate(before) if j is not None}
     results: list[OptimalTrajectory | None] = [None] * len(jobs)
@@ -358,11 +361,19 @@ def _run_chained(pool, parallel: int, robot: RobotModel, jobs: list[dict],
 
     def job_of(i: int) -> dict:
         start = None if before[i] is None or results[before[i]] is None else before[i]
+        if (None,) in starts[i]:  # its start failed: from the guess
+            start = None
         starts[i].add(_start_key(start, results))
         return _started_from(jobs[i], None if start is None else results[start])
 
     def done(i: int, outcome) -> None:
+        warm = (None,) not in starts[i]
         results[i] = _run_one(i, outcome, progress, "free", failed)
+        if results[i] is None and warm:  # once more, from the guess
+            del failed[i]
+            starts[i].add((None,))
+            ready.insert(0, i)
+            return
         finished = sum(r is not None for r in results) + len(failed)
         if results[i] is not None and progress is not None:
             progress(f"{_progress_line(i, results[i], 'free')} [{finished}/{len(jobs)}]")
@@ -399,10 +410,12 @@ def _start_key(start: int | None, results: list[OptimalTrajectory | None]) -> tu
 
 def _started_from(job: dict, start: OptimalTrajectory | None) -> dict:
     """``job`` started from ``start`` (another piece's solution) shifted onto its waypoints,
-    or from the guess (``None``)."""
+    at most ``_WARM_MAX_ITERATIONS`` IPOPT iterations, or from the guess (``None``)."""
     if start is None:
         return job
-    return {**job, "initial_trajectory": _shifted(start, job["waypoints_q"])}
+    limit = min(job.get("max_iterations", _WARM_MAX_ITERATIONS), _WARM_MAX_ITERATIONS)
+    return {**job, "initial_trajectory": _shifted(start, job["waypoints_q"]),
+            "max_iterations": limit}
 
 
 def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
