@@ -47,7 +47,9 @@ class FinishSettings:
     pattern: str = "raster"  # one of PATTERNS
     raster: RasterPattern = field(default_factory=RasterPattern)  # with pattern "raster"
     weave_count: int = DEFAULT_WAYPOINT_COUNT  # waypoints of the weave
-    intervals_per_stage: int = 6  # collocation intervals per stage n_p
+    # collocation intervals per stage n_p: 4, as every whole-part plan of docs/finishing.md (at
+    # 6 the blade's first piece did not converge from the spline guess)
+    intervals_per_stage: int = 4
     torque_fraction: float = 0.7  # usable share of the URDF effort limits
     solver: str = "pieces"  # one of SOLVERS: split at the turns, or one problem
     workers: int = 2  # pieces planned side by side in local processes

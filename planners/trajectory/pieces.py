@@ -205,29 +205,9 @@ def plan_program_in_pieces(
             all_solves += retried
             for i, t in zip(again, retried, strict=True):
                 final[i] = t
-        dyn = build_dynamics(robot.model, robot.tcp_frame_id)
         tau_max = options.get("torque_fraction", DEFAULT_TORQUE_FRACTION) * robot.effort_limits
-        for _ in range(_MAX_ROUNDS):  # the faster pieces slowed down to the slowest one
-            speed = min(t.speed_mps for t in final)
-            again = []
-            for i, t in enumerate(final):
-                if t.speed_mps > speed * (1.0 + _SPEED_RTOL):
-                    slowed = _slowed(dyn, t, speed)
-                    if faster_pieces == "slowed" and _within_torque(slowed, tau_max):
-                        final[i] = slowed
-                    else:  # planned again, v_d bounded
-                        again.append(i)
-            if not again:
-                break
-            limited = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed,
-                                          "initial_trajectory": final[i]} for i in again],
-                           again, progress, f"v_d <= {speed:.4f} m/s")
-            all_solves += limited
-            for i, t in zip(again, limited, strict=True):
-                final[i] = t
-        else:
-            raise PlanningError(f"the pieces' speeds did not settle in {_MAX_ROUNDS} rounds: "
-                                f"{[round(t.speed_mps, 6) for t in final]} m/s")
+        all_solves += _at_the_slowest_speed(pool, robot, jobs, final, faster_pieces, tau_max,
+                                            progress)
     return _join(robot, final, all_solves, curve, time.perf_counter() - t_start)
 
 
@@ -235,6 +215,37 @@ def _curve_pieces(curve: CubicSpline, a: int, b: int) -> CubicSpline:
     """The pieces a … b−1 of ``curve`` (stages a … b−1 of the program)."""
     return CubicSpline.construct_fast(curve.c[:, a:b].copy(), curve.x[a:b + 1].copy(),
                                       extrapolate=True)
+
+
+def _at_the_slowest_speed(pool, robot: RobotModel, jobs: list[dict],
+                          final: list[OptimalTrajectory], faster_pieces: str,
+                          tau_max: np.ndarray, progress: Callable[[str], None] | None
+                          ) -> list[OptimalTrajectory]:
+    """Module docstring, 2.: the pieces faster than the slowest slowed down to its v_d
+    (``faster_pieces="slowed"``) where that keeps ``tau_max`` [N m], else planned again with
+    v_d bounded by it, until all agree (``final`` in place). Returns the extra solves."""
+    dyn = build_dynamics(robot.model, robot.tcp_frame_id)
+    extra: list[OptimalTrajectory] = []
+    for _ in range(_MAX_ROUNDS):
+        speed = min(t.speed_mps for t in final)
+        again = []
+        for i, t in enumerate(final):
+            if t.speed_mps > speed * (1.0 + _SPEED_RTOL):
+                slowed = _slowed(dyn, t, speed)
+                if faster_pieces == "slowed" and _within_torque(slowed, tau_max):
+                    final[i] = slowed
+                else:  # planned again, v_d bounded
+                    again.append(i)
+        if not again:
+            return extra
+        limited = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed,
+                                      "initial_trajectory": final[i]} for i in again],
+                       again, progress, f"v_d <= {speed:.4f} m/s")
+        extra += limited
+        for i, t in zip(again, limited, strict=True):
+            final[i] = t
+    raise PlanningError(f"the pieces' speeds did not settle in {_MAX_ROUNDS} rounds: "
+                        f"{[round(t.speed_mps, 6) for t in final]} m/s")
 
 
 def _slowed(dyn, trajectory: OptimalTrajectory, speed_mps: float) -> OptimalTrajectory:
