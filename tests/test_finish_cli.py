@@ -97,6 +97,8 @@ def test_small_raster_on_the_blade_end_to_end(tmp_path):
         assert key in summary
     assert summary["n_passes"] >= 3
     assert summary["plan_solver"] in ("pieces", "single") and summary["plan_pieces"] >= 1
+    assert summary["plan_faster_pieces"] == ("slowed" if summary["plan_solver"] == "pieces"
+                                             else None)
     assert summary["completion_rate"] == 1.0
     assert 0.0 < summary["turn_time_s"] < summary["duration_s"]
     q = np.load(out / "waypoints.npy")
@@ -182,3 +184,25 @@ def test_a_saved_plan_runs_again_without_planning(tmp_path):
     dt = float(np.diff(run.rollout["time_s"][:2])[0])
     assert np.all(np.abs(joints[0] - q[0]) <= robot.velocity_limits * dt)
     assert np.all((joints > robot.position_lower) & (joints < robot.position_upper))
+
+
+@pytest.mark.parametrize("extra", [[], ["--faster-pieces", "replanned"]])
+def test_the_faster_pieces_option_reaches_the_settings(tmp_path, monkeypatch, extra):
+    """``--faster-pieces`` is ``FinishSettings.faster_pieces`` (default the library's), which
+    ``_plan`` hands to ``plan_program_in_pieces``. The settings only: stopped before the plan."""
+    import baselines.finishing
+    from baselines.finishing import FinishSettings
+
+    seen = {}
+
+    def settings_only(robot, workpiece, settings, **kwargs):
+        seen["settings"] = settings
+        raise ValueError("stopped before the plan")
+
+    monkeypatch.setattr(baselines.finishing, "finish_part", settings_only)
+    code = main(["finish", "--workpiece", "blade", "--out", str(tmp_path / "run"), *extra])
+    assert code == 2
+    expected = extra[1] if extra else FinishSettings().faster_pieces
+    assert seen["settings"].faster_pieces == expected
+    with pytest.raises(ValueError, match="faster_pieces must be one of"):
+        FinishSettings(faster_pieces="fastest")
