@@ -134,12 +134,14 @@ def plan_program_in_pieces(
     **planner_options,
 ) -> OptimalTrajectory:
     """Minimum-time trajectory of a program (waypoints (N+1, nq) [rad], one constant-speed
-    flag per stage) planned piece by piece (module docstring), ``workers`` pieces at a time in
-    processes (1: in this process), or as tasks of ``executor`` where one is given (any
-    ``concurrent.futures.Executor``, e.g. Ray tasks on a cluster: ``workers`` is then unused;
-    the pieces and their rounds are the same, so is the plan); ``progress`` receives a line
-    per planned piece. ``faster_pieces`` (one of ``FASTER_PIECES``): ``"slowed"`` (default)
-    slows the pieces planned faster than the slowest down to its v_d (module docstring, 2.),
+    flag per stage) planned piece by piece (module docstring), up to ``workers`` pieces at a
+    time in processes (1: in this process), or as tasks of ``executor`` where one is given
+    (any ``concurrent.futures.Executor``, e.g. Ray tasks on a cluster: ``workers`` is then
+    unused; the pieces and their rounds are the same, so is the plan). A piece that starts
+    from another's solution waits for it, so two chains and the pieces that start from the
+    guess run side by side. ``progress`` receives a line per planned piece.
+    ``faster_pieces`` (one of ``FASTER_PIECES``): ``"slowed"`` (default) slows the pieces
+    planned faster than the slowest down to its v_d (module docstring, 2.),
     ``"replanned"`` plans each of them again with v_d bounded by it, from its solution slowed
     down: minimum T_f at that v_d (faster turns), at the cost of those solves.
     ``planner_options`` go to every ``plan_time_optimal``
