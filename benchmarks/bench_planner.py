@@ -31,13 +31,15 @@ README's "tried, not adopted" figures).
         [--knots-only] [--ipopt-option NAME=VALUE ...]
 
 With ``--programs`` instead: raster programs on the UR10 blade at each of ``--margins`` (128 to
-765 waypoints), each planned in pieces (``planners.trajectory.pieces``, ``--workers`` side by
-side) and, up to ``--single-max-waypoints``, as one problem (IPOPT's wall time limited by
+765 waypoints; ``--parts`` and ``--robots`` for the other built-in parts and the UR5), each
+planned in pieces (``planners.trajectory.pieces``, ``--workers`` side by side) and, up to
+``--single-max-waypoints``, as one problem (IPOPT's wall time limited by
 ``--single-max-s``): waypoints, passes, pieces, variables, iterations, solves, status, total,
 total per waypoint, v_d, T_f, turn time and the dense q̈ and speed checks.
 
     python benchmarks/bench_planner.py --programs [--margins 0.10,0.06,0.04,0.02] [--json F] \
-        [--faster-pieces slowed,replanned] [--single-max-waypoints 450]
+        [--faster-pieces slowed,replanned] [--single-max-waypoints 450] \
+        [--parts blade,saddle,dome,cylinder] [--robots ur10,ur5]
 """
 
 from __future__ import annotations
@@ -288,6 +290,8 @@ def scaling_table(sizes: list[int], max_solve_s: float = 600.0,
 
 @dataclass(frozen=True)
 class ProgramRow:
+    robot: str
+    part: str
     solver: str  # "single" (one problem) or "pieces" (planners.trajectory.pieces)
     faster_pieces: str  # pieces: FASTER_PIECES mode ("" for single)
     margin_m: float
@@ -308,19 +312,21 @@ class ProgramRow:
 
 
 def program_table(margins: list[float], intervals: int, workers: int, single_max_s: float,
-                  single_max_waypoints: int,
-                  faster_pieces: tuple[str, ...] = ("slowed",)) -> list[ProgramRow]:
-    """Raster programs on the UR10 blade (default pattern, ``margins`` from the part's edge),
-    each planned in pieces (once per mode of ``faster_pieces``) and, up to
-    ``single_max_waypoints``, as one problem (IPOPT's wall time limited to ``single_max_s``)."""
+                  single_max_waypoints: int, faster_pieces: tuple[str, ...] = ("slowed",),
+                  parts: tuple[str, ...] = ("blade",), robots: tuple[str, ...] = ("ur10",)
+                  ) -> list[ProgramRow]:
+    """Raster programs (default pattern, ``margins`` from the part's edge) on each of
+    ``parts`` at each robot's default placement, each planned in pieces (once per mode of
+    ``faster_pieces``) and, up to ``single_max_waypoints``, as one problem (IPOPT's wall time
+    limited to ``single_max_s``)."""
     from planners.parts import default_workpiece
     from planners.programs import RasterPattern, raster_waypoints
     from planners.trajectory.pieces import plan_program_in_pieces, split_at_turns
 
-    robot = load_robot("ur10")
     rows = []
-    for margin in margins:
-        program = raster_waypoints(robot, default_workpiece("ur10", "blade"),
+    for robot_name, part, margin in ((r, p, m) for r in robots for p in parts for m in margins):
+        robot = load_robot(robot_name)
+        program = raster_waypoints(robot, default_workpiece(robot_name, part),
                                    RasterPattern(margin_m=margin))
         q, flags = program.q, program.raster.stage_on_pass()
         pieces = split_at_turns(flags)
@@ -344,10 +350,12 @@ def program_table(margins: list[float], intervals: int, workers: int, single_max
             stage_time = np.diff(traj.t_grid[traj.waypoint_index])
             excess, spread = _program_dense_checks(robot, traj)
             rows.append(r := ProgramRow(
-                solver, mode, margin, len(q), program.raster.n_passes, n_pieces, st.n_variables,
-                st.iterations, st.solves, st.status, total, total / len(q), traj.speed_mps,
-                traj.duration_s, float(stage_time[~flags].sum()), excess, spread))
-            print(f"{r.margin_m:6.3f} {r.n_waypoints:5d} {r.n_passes:4d} "
+                robot_name, part, solver, mode, margin, len(q), program.raster.n_passes,
+                n_pieces, st.n_variables, st.iterations, st.solves, st.status, total,
+                total / len(q), traj.speed_mps, traj.duration_s,
+                float(stage_time[~flags].sum()), excess, spread))
+            print(f"{r.robot:5s} {r.part:9s} {r.margin_m:6.3f} {r.n_waypoints:5d} "
+                  f"{r.n_passes:4d} "
                   f"{r.solver + ('/' + mode if mode else ''):16s} "
                   f"{r.n_pieces:4d} {r.n_variables:7d} {r.iterations:6d} {r.solves:4d} "
                   f"{r.total_s:8.1f} {r.solve_per_waypoint_s:8.4f} {r.speed_mps:8.5f} "
@@ -404,6 +412,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="program table: pieces planned side by side (default 2)")
     parser.add_argument("--single-max-s", type=float, default=600.0,
                         help="program table: IPOPT wall-time limit of the one-problem solve")
+    parser.add_argument("--parts", default="blade",
+                        help="program table: comma-separated built-in parts (e.g. "
+                             "blade,saddle,dome,cylinder; default blade)")
+    parser.add_argument("--robots", default="ur10",
+                        help="program table: comma-separated robots, each at its default "
+                             "placement (e.g. ur10,ur5; default ur10)")
     parser.add_argument("--faster-pieces", default="slowed",
                         help="program table: comma-separated modes of plan_program_in_pieces's "
                              "faster_pieces, each a run (e.g. slowed,replanned)")
@@ -422,13 +436,14 @@ def main(argv: list[str] | None = None) -> int:
     if not set(modes) <= set(FASTER_PIECES):
         parser.error(f"--faster-pieces: each of {FASTER_PIECES}, got {args.faster_pieces!r}")
     if args.programs:
-        print(f"{'margin':>6s} {'N+1':>5s} {'pass':>4s} {'solver':16s} {'pcs':>4s} "
+        print(f"{'robot':5s} {'part':9s} {'margin':>6s} {'N+1':>5s} {'pass':>4s} "
+              f"{'solver':16s} {'pcs':>4s} "
               f"{'vars':>7s} {'iter':>6s} {'slv':>4s} {'total':>8s} {'tot/wp':>8s} "
               f"{'v_d':>8s} {'T':>8s} {'turns':>7s} {'qdd_x':>6s} {'spread':>7s}  status")
         rows = program_table(args.margins, args.intervals_per_stage, args.workers,
                              args.single_max_s, args.single_max_waypoints,
-                             modes)
-        print("UR10 blade rasters (default pattern), IPOPT + MUMPS with the planner's defaults "
+                             modes, tuple(args.parts.split(",")), tuple(args.robots.split(",")))
+        print("rasters (default pattern), IPOPT + MUMPS with the planner's defaults "
               "(bounds between knots); times [s] wall on this machine, v_d [m/s]; turns: time "
               "in the turns [s]; qdd_x: max |q̈|/limit - 1 and spread: (max-min)/v_d of the tool "
               "speed on the constant-speed intervals, dense samples")
