@@ -48,6 +48,7 @@ import argparse
 import json
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -55,7 +56,8 @@ import pinocchio as pin
 import toppra as ta
 
 from planners.errors import PlanningError
-from planners.robot import RobotModel, load_robot
+from planners.parts.catalog import BUILTIN_PARTS
+from planners.robot import ROBOT_URDFS, RobotModel, load_robot
 from planners.trajectory import OptimalTrajectory
 from planners.trajectory.collocation import (
     check_ipopt_options,
@@ -412,13 +414,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="program table: pieces planned side by side (default 2)")
     parser.add_argument("--single-max-s", type=float, default=600.0,
                         help="program table: IPOPT wall-time limit of the one-problem solve")
-    parser.add_argument("--parts", default="blade",
+    parser.add_argument("--parts", default=("blade",), type=_names_of(BUILTIN_PARTS),
                         help="program table: comma-separated built-in parts (e.g. "
                              "blade,saddle,dome,cylinder; default blade)")
-    parser.add_argument("--robots", default="ur10",
+    parser.add_argument("--robots", default=("ur10",), type=_names_of(ROBOT_URDFS),
                         help="program table: comma-separated robots, each at its default "
                              "placement (e.g. ur10,ur5; default ur10)")
-    parser.add_argument("--faster-pieces", default="slowed",
+    parser.add_argument("--faster-pieces", default=("slowed",), type=_names_of(FASTER_PIECES),
                         help="program table: comma-separated modes of plan_program_in_pieces's "
                              "faster_pieces, each a run (e.g. slowed,replanned)")
     parser.add_argument("--single-max-waypoints", type=int, default=450,
@@ -432,9 +434,6 @@ def main(argv: list[str] | None = None) -> int:
             check_ipopt_options(trial)
     except PlanningError as exc:
         parser.error(f"--ipopt-option: {exc}")
-    modes = tuple(args.faster_pieces.split(","))
-    if not set(modes) <= set(FASTER_PIECES):
-        parser.error(f"--faster-pieces: each of {FASTER_PIECES}, got {args.faster_pieces!r}")
     if args.programs:
         print(f"{'robot':5s} {'part':9s} {'margin':>6s} {'N+1':>5s} {'pass':>4s} "
               f"{'solver':16s} {'pcs':>4s} "
@@ -442,7 +441,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{'v_d':>8s} {'T':>8s} {'turns':>7s} {'qdd_x':>6s} {'spread':>7s}  status")
         rows = program_table(args.margins, args.intervals_per_stage, args.workers,
                              args.single_max_s, args.single_max_waypoints,
-                             modes, tuple(args.parts.split(",")), tuple(args.robots.split(",")))
+                             args.faster_pieces, args.parts, args.robots)
         print("rasters (default pattern), IPOPT + MUMPS with the planner's defaults "
               "(bounds between knots); times [s] wall on this machine, v_d [m/s]; turns: time "
               "in the turns [s]; qdd_x: max |q̈|/limit - 1 and spread: (max-min)/v_d of the tool "
@@ -526,6 +525,18 @@ def _ipopt_option(text: str) -> tuple[str, int | float | str]:
         except ValueError:
             pass
     return name.strip(), value.strip()
+
+
+def _names_of(allowed) -> Callable[[str], tuple[str, ...]]:
+    """An argparse type: comma-separated names, each one of ``allowed`` (else the parser's
+    error, before any planning)."""
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(n.strip() for n in text.split(","))
+        bad = [n for n in names if n not in allowed]
+        if bad:
+            raise argparse.ArgumentTypeError(f"{bad} not among {sorted(allowed)}")
+        return names
+    return parse
 
 
 def _margins(text: str) -> list[float]:

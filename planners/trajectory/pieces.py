@@ -208,9 +208,10 @@ def plan_program_in_pieces(
             for i, t in zip(again, retried, strict=True):
                 final[i] = t
         tau_max = options.get("torque_fraction", DEFAULT_TORQUE_FRACTION) * robot.effort_limits
-        all_solves += _at_the_slowest_speed(pool, robot, jobs, final, faster_pieces, tau_max,
-                                            progress)
-    return _join(robot, final, all_solves, curve, time.perf_counter() - t_start)
+        dyn = build_dynamics(robot.model, robot.tcp_frame_id)
+        all_solves += _at_the_slowest_speed(pool, robot, dyn, jobs, final, faster_pieces,
+                                            tau_max, progress)
+    return _join(dyn, final, all_solves, curve, time.perf_counter() - t_start)
 
 
 def _curve_pieces(curve: CubicSpline, a: int, b: int) -> CubicSpline:
@@ -219,14 +220,14 @@ def _curve_pieces(curve: CubicSpline, a: int, b: int) -> CubicSpline:
                                       extrapolate=True)
 
 
-def _at_the_slowest_speed(pool, robot: RobotModel, jobs: list[dict],
+def _at_the_slowest_speed(pool, robot: RobotModel, dyn, jobs: list[dict],
                           final: list[OptimalTrajectory], faster_pieces: str,
                           tau_max: np.ndarray, progress: Callable[[str], None] | None
                           ) -> list[OptimalTrajectory]:
     """Module docstring, 2.: the pieces faster than the slowest slowed down to its v_d
     (``faster_pieces="slowed"``) where that keeps ``tau_max`` [N m], else planned again with
-    v_d bounded by it, until all agree (``final`` in place). Returns the extra solves."""
-    dyn = build_dynamics(robot.model, robot.tcp_frame_id)
+    v_d bounded by it, until all agree (``final`` in place; ``dyn``: the robot's
+    ``CasadiDynamics``). Returns the extra solves."""
     extra: list[OptimalTrajectory] = []
     for _ in range(_MAX_ROUNDS):
         speed = min(t.speed_mps for t in final)
@@ -299,15 +300,12 @@ def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
     results: list[OptimalTrajectory | None] = [None] * len(jobs)
 
     def done(i: int, result) -> None:
-        try:
+        if failed is None:
             trajectory = _piece_or_error(names[i], result)
-        except PlanningError as exc:
-            if failed is None:
-                raise
-            failed[i] = exc
-            if progress is not None:
-                progress(f"{exc} ({label})")
-            return
+        else:
+            trajectory = _run_one(names[i], result, progress, label, failed, key=i)
+            if trajectory is None:
+                return
         results[i] = trajectory
         if progress is not None:
             finished = sum(r is not None for r in results) + len(failed or ())
@@ -333,9 +331,14 @@ def _predecessors(jobs: list[dict]) -> list[int | None]:
     """Piece i's start: piece i − 2 (the pass before in the same direction) where the two have
     the same stages (flags and stage count), else ``None`` (the spline guess). Two chains side
     by side (even and odd pieces), the same for any number of workers."""
-    return [i - 2 if i >= 2 and np.array_equal(jobs[i - 2]["constant_speed_stages"],
-                                               job["constant_speed_stages"]) else None
-            for i, job in enumerate(jobs)]
+    return [i - 2 if i >= 2 and _same_stages(jobs, i - 2, i) else None
+            for i in range(len(jobs))]
+
+
+def _same_stages(jobs: list[dict], i: int, j: int) -> bool:
+    """Whether pieces i and j have the same stages (flags and count): one's solution can
+    start the other (``_shifted``)."""
+    return np.array_equal(jobs[i]["constant_speed_stages"], jobs[j]["constant_speed_stages"])
 
 
 def _shifted(trajectory: OptimalTrajectory, waypoints_q: np.ndarray) -> OptimalTrajectory:
@@ -444,8 +447,8 @@ def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
         solved = [i for i, t in enumerate(final) if t is not None]
         i = min(solved, key=lambda k: final[k].speed_mps)
         options = [s for s in (None, i - 2, i + 2) if (
-            s is None or (0 <= s < len(jobs) and final[s] is not None and np.array_equal(
-                jobs[s]["constant_speed_stages"], jobs[i]["constant_speed_stages"])))
+            s is None or (0 <= s < len(jobs) and final[s] is not None
+                          and _same_stages(jobs, s, i)))
             and _start_key(s, final) not in starts[i]]
         if not options:
             break
@@ -464,12 +467,14 @@ def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
 
 
 def _run_one(index: int, outcome, progress: Callable[[str], None] | None, label: str,
-             failed: dict[int, PlanningError]) -> OptimalTrajectory | None:
-    """Piece ``index``'s result, or ``None`` with its error kept in ``failed``."""
+             failed: dict[int, PlanningError], key: int | None = None
+             ) -> OptimalTrajectory | None:
+    """Piece ``index``'s result, or ``None`` with its error kept in ``failed`` under ``key``
+    (default ``index``)."""
     try:
         return _piece_or_error(index, outcome)
     except PlanningError as exc:
-        failed[index] = exc
+        failed[index if key is None else key] = exc
         if progress is not None:
             progress(f"{exc} ({label})")
         return None
@@ -492,10 +497,10 @@ def _piece_or_error(index: int, result) -> OptimalTrajectory:
                             ) from exc
 
 
-def _join(robot: RobotModel, pieces: list[OptimalTrajectory],
-          all_solves: list[OptimalTrajectory], curve: CubicSpline,
-          solve_wall: float) -> OptimalTrajectory:
-    """One trajectory from pieces that meet at rest nodes (the shared node kept once)."""
+def _join(dyn, pieces: list[OptimalTrajectory], all_solves: list[OptimalTrajectory],
+          curve: CubicSpline, solve_wall: float) -> OptimalTrajectory:
+    """One trajectory from pieces that meet at rest nodes (the shared node kept once);
+    ``dyn``: the robot's ``CasadiDynamics`` (its TCP for the deviation figure)."""
     offsets = np.concatenate([[0.0], np.cumsum([p.duration_s for p in pieces])])
     grid_offsets = np.concatenate([[0], np.cumsum([p.t_grid.size - 1 for p in pieces])])
 
@@ -530,7 +535,6 @@ def _join(robot: RobotModel, pieces: list[OptimalTrajectory],
         tcp_speed_grid_mps=grid("tcp_speed_grid_mps"), max_path_deviation_m=np.nan,
         stats=stats,
         max_path_curvature_per_m=float(max(p.max_path_curvature_per_m for p in pieces)))
-    dyn = build_dynamics(robot.model, robot.tcp_frame_id)
     q_dense = joined.sample(joined.dense_times(10)).q
     p_dense = np.asarray(dyn.tcp.map(q_dense.shape[0])(q_dense.T, np.zeros_like(q_dense.T))[0]).T
     deviation = float(np.max(distance_to_curve(curve, p_dense)))
