@@ -257,24 +257,6 @@ def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, progra
                                intervals_per_stage=N_INTERVALS, between_knots=False)
 
 
-def test_shifted_moves_a_solution_onto_another_pieces_waypoints(robot, planned):
-    """``_shifted``: the waypoints of the target exactly at their grid nodes, the grid, q̇, q̈
-    and the multipliers untouched (a start for IPOPT)."""
-    from planners.trajectory.pieces import _shifted
-
-    _, single, _, _ = planned
-    target = single.q_grid[single.waypoint_index] + np.linspace(0.0, 0.01, 6)
-    moved = _shifted(single, target)
-    np.testing.assert_allclose(moved.q_grid[moved.waypoint_index], target, atol=1e-15)
-    assert moved.t_grid is single.t_grid and moved.qd_grid is single.qd_grid
-    assert moved.warm_start is single.warm_start
-    # between the waypoints the shift is linear in the grid index: q_mid moved by the mean of
-    # its nodes' shifts
-    shift = moved.q_grid - single.q_grid
-    np.testing.assert_allclose(moved.q_mid - single.q_mid, 0.5 * (shift[:-1] + shift[1:]),
-                               atol=1e-15)
-
-
 @pytest.fixture(scope="module")
 def five_pieces(robot):
     """Five passes of 12 stages, turns of 4: pieces 1, 2, 3 have the same stages."""
@@ -289,9 +271,12 @@ def five_pieces(robot):
 
 def test_pieces_start_from_the_pass_before_in_the_same_direction(robot, five_pieces,
                                                                   monkeypatch):
-    """Piece 3 starts from piece 1's solution moved onto its waypoints (the only pair of the
-    same stages two apart); the slowest piece is planned again from the starts it has not
-    had; the plan is a feasible point of the single problem at the slowest piece's speed."""
+    """Piece 3 starts from piece 1's solution moved onto its waypoints (the same stages two
+    apart), piece 4 from piece 2's (the last piece ends on its pass: piece 2's turn after it
+    dropped), piece 0 from piece 2's (the first starts on its pass: the turn before it
+    dropped); pieces 1 and 2 from the guess. The slowest piece is planned again from the starts
+    it has not had; the plan is a feasible point of the single problem at the slowest piece's
+    speed."""
     import planners.trajectory.pieces as program_planning
 
     program, flags, pieces = five_pieces
@@ -306,54 +291,80 @@ def test_pieces_start_from_the_pass_before_in_the_same_direction(robot, five_pie
     monkeypatch.setattr(program_planning, "_plan_piece", recorded)
     joined = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
                                     intervals_per_stage=N_INTERVALS, between_knots=False)
-    first = calls[:5]
     b = pieces.bounds
-    for i, (job, _) in enumerate(first):  # in order, one per piece
-        np.testing.assert_array_equal(job["waypoints_q"], program.q[b[i]:b[i + 1] + 1])
-    started = [i for i, (job, _) in enumerate(first) if "initial_trajectory" in job]
-    assert started == [3]
-    start = first[3][0]["initial_trajectory"]
-    piece_1 = first[1][1]
-    np.testing.assert_allclose(start.q_grid[start.waypoint_index], program.q[b[3]:b[4] + 1],
-                               atol=1e-12)
-    np.testing.assert_array_equal(start.qd_grid, piece_1.qd_grid)
-    assert first[3][0]["max_iterations"] == program_planning._WARM_MAX_ITERATIONS
+
+    def piece_of(job) -> int:
+        return next(i for i in range(5) if np.array_equal(job["waypoints_q"],
+                                                          program.q[b[i]:b[i + 1] + 1]))
+
+    first = {piece_of(job): (job, result) for job, result in calls[:5]}
+    assert sorted(first) == [0, 1, 2, 3, 4]  # one solve per piece
+    # a start waits for its source's solution: 1 and 2 first, in this process in order
+    assert [piece_of(job) for job, _ in calls[:2]] == [1, 2]
+    started = sorted(i for i, (job, _) in first.items() if "initial_trajectory" in job)
+    assert started == [0, 3, 4]
+    for target, source in ((3, 1), (4, 2), (0, 2)):
+        job = first[target][0]
+        start = job["initial_trajectory"]
+        np.testing.assert_allclose(start.q_grid[start.waypoint_index],
+                                   program.q[b[target]:b[target + 1] + 1], atol=1e-12)
+        assert job["max_iterations"] == program_planning._WARM_MAX_ITERATIONS
+        # each stage's Δt_p from the source piece's stage it was mapped from
+        stages = program_planning._stages_between(
+            [{"constant_speed_stages": flags[b[i]:b[i + 1]]} for i in range(5)], source, target)
+        np.testing.assert_array_equal(start.stage_dt_s, first[source][1].stage_dt_s[stages])
     # planned again: only the slowest piece of the first round, and from other starts
-    slowest = int(np.argmin([result.speed_mps for _, result in first]))
+    slowest = min(first, key=lambda i: first[i][1].speed_mps)
     for job, _ in calls[5:]:
-        np.testing.assert_array_equal(job["waypoints_q"], program.q[b[slowest]:b[slowest + 1] + 1])
+        assert piece_of(job) == slowest
     # v_d: the slowest piece's fastest solution, or the next slowest piece
-    best = [max(r.speed_mps for job, r in calls if np.array_equal(
-        job["waypoints_q"], program.q[b[i]:b[i + 1] + 1])) for i in range(5)]
+    best = [max(r.speed_mps for job, r in calls if piece_of(job) == i) for i in range(5)]
     assert joined.speed_mps == pytest.approx(min(best), rel=_SPEED_RTOL)
     _assert_feasible_point(robot, program, joined, pieces, flags)
 
 
-def test_a_piece_whose_start_fails_is_planned_from_the_guess(robot, five_pieces, monkeypatch):
-    """Piece 3's solve from piece 1's solution fails (forced): it is planned again from the
-    spline guess, unbounded, and the plan goes on."""
+def test_a_piece_whose_start_fails_is_planned_again_bounded(robot, five_pieces, monkeypatch):
+    """Piece 3's solve from piece 1's solution fails (forced): the first round goes on without
+    planning it again (a chain does not wait for it), and it is planned from the spline guess
+    with v_d bounded by the slowest other piece (as a piece whose solve from the guess
+    fails)."""
     import planners.trajectory.pieces as program_planning
 
     program, flags, pieces = five_pieces
     real = program_planning._plan_piece
     calls = []
+    b = pieces.bounds
+
+    results = []
 
     def warm_fails(robot_, job):
         calls.append(job)
-        if "initial_trajectory" in job and len(calls) <= 5:
+        if np.array_equal(job["waypoints_q"], program.q[b[3]:b[4] + 1]) \
+                and "initial_trajectory" in job:
             raise PlanningError("IPOPT failed with status Maximum_Iterations_Exceeded (test)")
-        return real(robot_, job)
+        results.append((job, result := real(robot_, job)))
+        return result
 
     monkeypatch.setattr(program_planning, "_plan_piece", warm_fails)
     lines = []
     joined = plan_program_in_pieces(robot, program.q, flags, pieces=pieces, workers=1,
                                     intervals_per_stage=N_INTERVALS, between_knots=False,
                                     progress=lines.append)
-    b = pieces.bounds
-    tries = [job for job in calls if np.array_equal(job["waypoints_q"],
-                                                     program.q[b[3]:b[4] + 1])]
-    assert "initial_trajectory" in tries[0] and "initial_trajectory" not in tries[1]
-    assert "speed_limit_mps" not in tries[1]
+    def piece_of(job) -> int:
+        return next(i for i in range(5) if np.array_equal(job["waypoints_q"],
+                                                          program.q[b[i]:b[i + 1] + 1]))
+
+    tries = [k for k, job in enumerate(calls) if piece_of(job) == 3]
+    assert len(tries) == 2
+    assert "initial_trajectory" in calls[tries[0]]
+    again = calls[tries[1]]
+    assert "initial_trajectory" not in again
+    # after every other piece's first solve (the chain went on), bounded by the slowest of
+    # their fastest solutions
+    assert sorted({piece_of(job) for job in calls[:tries[1]]} - {3}) == [0, 1, 2, 4]
+    fastest = {i: max(t.speed_mps for job, t in results if piece_of(job) == i)
+               for i in (0, 1, 2, 4)}
+    assert again["speed_limit_mps"] == pytest.approx(min(fastest.values()), rel=1e-12)
     assert any("piece 3 of the program: IPOPT failed" in line for line in lines)
     _assert_feasible_point(robot, program, joined, pieces, flags)
 

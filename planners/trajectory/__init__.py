@@ -7,7 +7,8 @@
 - ``path_parameter``: the same problem with the constant-speed stages in the tool's arc
   length (``plan_path_parameter``), and ``dense_checks`` for either planner's result;
 - ``pieces``: a program planned in pieces split at its turns (``plan_program_in_pieces``),
-  locally or on any executor (Ray tasks);
+  locally or on any executor (Ray tasks); ``moved_start``: one piece's solution moved onto
+  another's waypoints, its start;
 - ``dynamics`` and ``nlp_blocks``: the CasADi model of the arm and the constraint blocks with
   their exact, compiled derivatives, shared by both methods.
 

@@ -114,6 +114,7 @@ from planners.trajectory.nlp_blocks import (
     assemble_nlp,
     compiler_available,
     default_cache_dir,
+    match_anchors,
 )
 from planners.worker_pool import interruptible
 
@@ -212,6 +213,14 @@ def nlp_variable_count(n_joints: int, n_stages: int, intervals_per_stage: int) -
     k_grid = n_stages * intervals_per_stage + 1
     return _Layout(n_joints, k_grid, n_stages, np.full(n_stages, intervals_per_stage),
                    np.empty(0, int), np.empty(0, int)).n_variables
+
+
+def variable_indices(n_joints: int, intervals_per_stage: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Where ``plan_time_optimal``'s variables sit in its NLP vector for stages of
+    ``intervals_per_stage`` (N,) intervals: [q; q̇; q̈] at the grid points (3 nq, K) and the
+    midpoints (3 nq, K − 1), Δt_p (N,), v_d."""
+    return _indices(_make_layout(n_joints, np.asarray(intervals_per_stage, dtype=int)))
 
 
 @contextlib.contextmanager
@@ -413,9 +422,8 @@ def plan_time_optimal(
         curved |= carried.curvature_intervals & np.isfinite(interval_kappa)
         with_midpoint_torque |= carried.midpoint_torque
     build_time, solve_time, iterations, solves, t_build = 0.0, 0.0, 0, 0, t_start
-    # (x, multipliers by constraint group, λ_x) of the previous solve; x None: the built start
-    warm = None if carried is None else (None, carried.constraint_multipliers,
-                                         carried.bound_multipliers)
+    # (x, SolverWarmStart, λ_x) of the previous solve; x None: the built start
+    warm = None if carried is None else (None, carried, carried.bound_multipliers)
     while True:
         built = _build_nlp(dyn, robot, layout, waypoints, guess, curve, constrained, ramp,
                            tau_max, (lo_dt, hi_dt), path_tolerance_m, use_jit, cache_dir,
@@ -468,15 +476,16 @@ def plan_time_optimal(
         off_speed = (steady & (_dense_speed_deviation(v_dense, trajectory.speed_mps)
                                > _SPEED_BAND_CHECK)
                      if between_knots else np.zeros_like(steady))
-        multipliers = _multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel())
         lam_x = np.asarray(sol["lam_x"]).ravel()
+        multipliers = SolverWarmStart(
+            *_multipliers_of_groups(nlp, np.asarray(sol["lam_g"]).ravel()), lam_x,
+            banded.copy(), curved.copy(), with_midpoint_torque)
         if not success or solves >= _MAX_SOLVES or not (
                 torque_over or (over & ~curved).any() or (off_speed & ~banded).any()):
             # done, or only intervals with rows over their bound: the rows hold it at the
             # knots, between them the curvature may exceed it (as q̈ does)
             return replace(trajectory, max_path_curvature_per_m=float(kappa.max()),
-                           warm_start=SolverWarmStart(multipliers, lam_x, banded.copy(),
-                                                      curved.copy(), with_midpoint_torque))
+                           warm_start=multipliers)
         # out of bounds: solve again from here with the midpoint torques bounded, curvature
         # rows on the intervals over their bound and speed band rows where it strays
         with_midpoint_torque = with_midpoint_torque or torque_over
@@ -879,18 +888,26 @@ _WARM_START = {  # IPOPT from a previous solution and its multipliers: keep them
 }
 
 
-def _multipliers_of_groups(nlp: BlockNlp, lam_g: np.ndarray) -> dict[str, np.ndarray]:
-    return {group.name: lam_g[group.start:group.stop] for group in nlp.groups}
+def _multipliers_of_groups(nlp: BlockNlp, lam_g: np.ndarray
+                           ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """λ_g of each group and its items' anchors, by group name."""
+    return ({group.name: lam_g[group.start:group.stop] for group in nlp.groups},
+            {group.name: group.anchors for group in nlp.groups})
 
 
-def _multipliers_by_group(nlp: BlockNlp, previous: dict[str, np.ndarray]) -> np.ndarray:
-    """λ_g for ``nlp`` from a previous solve's multipliers: a group of the same size keeps its
-    values, a new or resized one (the curvature rows, the midpoint torques) starts at 0."""
+def _multipliers_by_group(nlp: BlockNlp, previous: SolverWarmStart) -> np.ndarray:
+    """λ_g for ``nlp`` from a previous solve's multipliers, item by item: an item (a row set
+    of one grid point, interval or stage) gets the multipliers of the previous item with its
+    anchor, a new one (a curvature row added, a midpoint torque) starts at 0."""
     lam = np.zeros(nlp.lbg.size)
     for group in nlp.groups:
-        old = previous.get(group.name)
-        if old is not None and old.size == group.stop - group.start:
-            lam[group.start:group.stop] = old
+        old = previous.constraint_multipliers.get(group.name)
+        old_anchors = previous.constraint_anchors.get(group.name)
+        if old is None or old_anchors is None:
+            continue
+        found, at = match_anchors(old_anchors, group.anchors)
+        rows = lam[group.start:group.stop].reshape(group.anchors.size, group.rows_per_item)
+        rows[found] = old.reshape(old_anchors.size, group.rows_per_item)[at]
     return lam
 
 

@@ -55,12 +55,15 @@ class ConstraintBlock:
 
 @dataclass(frozen=True)
 class ConstraintGroup:
-    """Rows ``start:stop`` of g belong to block ``name`` (``rows_per_item`` rows per item)."""
+    """Rows ``start:stop`` of g belong to block ``name`` (``rows_per_item`` rows per item, item
+    by item); ``anchors`` (items,): each item's first local variable (its global index), which
+    names the item (the grid point, interval or stage it constrains) across problems."""
 
     name: str
     start: int
     stop: int
     rows_per_item: int
+    anchors: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,17 @@ class BlockNlp:
     lbg: np.ndarray
     ubg: np.ndarray
     groups: tuple[ConstraintGroup, ...]
+
+
+def match_anchors(old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Items of ``new`` anchors found among ``old`` ones (``ConstraintGroup.anchors``): a mask
+    over ``new`` and, for the found ones, their positions in ``old``."""
+    if old.size == 0:
+        return np.zeros(new.shape, dtype=bool), np.zeros(0, dtype=int)
+    order = np.argsort(old)
+    at = order[np.minimum(np.searchsorted(old, new, sorter=order), old.size - 1)]
+    found = old[at] == new
+    return found, at[found]
 
 
 def compiler_available() -> bool:
@@ -128,7 +142,8 @@ def assemble_nlp(
             h_rows.append(np.minimum(a, b))
             h_cols.append(np.maximum(a, b))
             h_vals.append(ca.vec(f_hess.map(items)(local, params, lam_loc)))
-        groups.append(ConstraintGroup(block.name, row, row + m * items, m))
+        groups.append(ConstraintGroup(block.name, row, row + m * items, m,
+                                      block.var_index[0].copy()))
         lbg.append(block.lower.ravel("F"))
         ubg.append(block.upper.ravel("F"))
         row += m * items

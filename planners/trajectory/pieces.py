@@ -8,17 +8,21 @@ every piece), the pieces are coupled only through v_d:
    processes), each with its own largest speed v_c, its first solve without speed band rows
    (``speed_band_edges=False``: on the raster pieces the dense check asks for them on every
    interval anyway). A piece starts from the solution of the piece two before it (the pass
-   before in the same direction, the same stages) moved onto its waypoints, with that
-   solve's multipliers (``_shifted``): neighbouring passes are near copies of each other,
-   and IPOPT then needs a fraction of the iterations. The pieces form two chains that run
-   side by side (``_predecessors``), the same for any number of workers, so the plan is too.
-   IPOPT finds local optima and which one depends on the start, so the piece that sets v_d
-   is planned again from the starts it has not had (the guess, the pieces two before and
-   after it) and keeps its fastest solution (``_improve_the_slowest``). A piece whose solve
-   fails is planned again with v_d bounded by the slowest speed of the others, from the
-   guess slowed to it (IPOPT from the plain guess ended in "Restoration_Failed" on the first
-   piece of the cylinder's raster at a 60 mm margin, and solved so). Measured: docs/planner.md,
-   "Chained pieces and slowed pieces";
+   before in the same direction) moved onto its waypoints, with that solve's multipliers
+   (``moved_start``: stage by stage, a pass stage repeated or dropped where the two passes
+   differ in length, as a dome's do; the first piece, which starts on a pass, from the
+   third): neighbouring passes are near copies of each other, and IPOPT then needs a
+   fraction of the iterations. The pieces form two chains that run side by side
+   (``_predecessors``), the same for any number of workers, so the plan is too. A chain
+   carries its first piece's local optimum along, and IPOPT finds local optima that depend on
+   the start, so the piece that sets v_d is planned again from the starts it has not had
+   (the guess, the pieces two before and after it) and keeps its fastest solution
+   (``_improve_the_slowest``). A piece whose solve fails (from another's solution: within
+   ``_WARM_MAX_ITERATIONS``) is planned again, after the first round, so that no chain waits
+   for it, with v_d bounded by the slowest speed of the others, from the guess slowed to it
+   (IPOPT from the plain guess ended in "Restoration_Failed" on the first piece of the
+   cylinder's raster at a 60 mm margin, and solved so); the piece after it in its chain
+   starts from the guess. Measured: docs/planner.md, "Chained pieces and slowed pieces";
 2. v_d = min_c v_c, and each piece planned faster is slowed down uniformly to it
    (``_slowed``: t / r, q̇ × r, q̈ × r², r = v_d / v_c): the speed equality holds at v_d, the
    free stages stay ≤ v_d, the path (tube, curvature, eq. 7's l_p = v_d n_p Δt_p) is the
@@ -68,6 +72,7 @@ from planners.trajectory.collocation import (
     validate_waypoints,
 )
 from planners.trajectory.dynamics import build_dynamics
+from planners.trajectory.moved_start import moved_onto, stage_map
 from planners.worker_pool import process_pool
 
 FASTER_PIECES = ("slowed", "replanned")  # what becomes of the pieces faster than the slowest
@@ -75,8 +80,8 @@ MIN_STAGES_PER_PIECE = 8  # a split is skipped where it would leave a shorter pi
 _SPEED_RTOL = 1e-4  # pieces whose v_d is this much above the slowest one's are planned again
 _MAX_ROUNDS = 3  # rounds of slowing down (or planning again) the faster pieces
 # a piece started from another's solution needs a fraction of a start from the guess; one
-# that runs past this many iterations is planned from the guess instead
-_WARM_MAX_ITERATIONS = 300
+# that runs past this many iterations has failed (planned again bounded, module docstring)
+_WARM_MAX_ITERATIONS = 150
 _IMPROVE_ROUNDS = 3  # rounds of planning the slowest piece again from other starts
 
 
@@ -197,10 +202,10 @@ def plan_program_in_pieces(
         all_solves = [t for t in final if t is not None]
         if all_solves:
             all_solves += _improve_the_slowest(pool, robot, jobs, final, starts, progress)
-        if failed:  # again from the guess slowed to the slowest speed so far, v_d bounded
+        if failed:  # again from the guess slowed to the slowest piece's speed, v_d bounded
             if not all_solves:
                 raise failed[min(failed)]
-            speed = min(t.speed_mps for t in all_solves)
+            speed = min(t.speed_mps for t in final if t is not None)
             again = sorted(failed)
             retried = _run(pool, robot, [{**jobs[i], "speed_limit_mps": speed} for i in again],
                            again, progress, f"failed free, v_d <= {speed:.4f} m/s")
@@ -328,34 +333,28 @@ def _run(pool, robot: RobotModel, jobs: list[dict], names: list[int],
 
 
 def _predecessors(jobs: list[dict]) -> list[int | None]:
-    """Piece i's start: piece i − 2 (the pass before in the same direction) where the two have
-    the same stages (flags and stage count), else ``None`` (the spline guess). Two chains side
-    by side (even and odd pieces), the same for any number of workers."""
-    return [i - 2 if i >= 2 and _same_stages(jobs, i - 2, i) else None
-            for i in range(len(jobs))]
+    """Piece i's start: piece i − 2 (the pass before in the same direction) where its solution
+    can be moved onto piece i (``_stages_between``), else piece i + 2 where that one's can and
+    does not start from piece i (a raster's first piece, which starts on a pass, from the
+    third), else ``None`` (the spline guess). Two chains side by side (even and odd pieces),
+    the same for any number of workers, so the plan is too. (A chain carries its first
+    piece's local optimum along: chains grown from the middle of the blade's raster, whose
+    first odd piece found a slower one, planned the blade slower; docs/planner.md.)"""
+    before = [i - 2 if i >= 2 and _stages_between(jobs, i - 2, i) is not None else None
+              for i in range(len(jobs))]
+    # from a later piece only where i has no earlier start: starts from later pieces go up
+    # only, the others down only, so they close no loop
+    for i in range(len(jobs) - 2):
+        if before[i] is None and before[i + 2] != i \
+                and _stages_between(jobs, i + 2, i) is not None:
+            before[i] = i + 2
+    return before
 
 
-def _same_stages(jobs: list[dict], i: int, j: int) -> bool:
-    """Whether pieces i and j have the same stages (flags and count): one's solution can
-    start the other (``_shifted``)."""
-    return np.array_equal(jobs[i]["constant_speed_stages"], jobs[j]["constant_speed_stages"])
-
-
-def _shifted(trajectory: OptimalTrajectory, waypoints_q: np.ndarray) -> OptimalTrajectory:
-    """``trajectory`` (a piece's solution, with its multipliers) moved onto another piece's
-    waypoints of the same stages: q + Δ(t), Δ the waypoints' difference interpolated linearly
-    in the grid index between them; q̇, q̈, the time grid and the multipliers as they are. A
-    start for IPOPT (``initial_trajectory``), not a feasible trajectory."""
-    index = trajectory.waypoint_index
-    delta = waypoints_q - trajectory.q_grid[index]
-
-    def at(points):
-        return np.stack([np.interp(points, index, delta[:, j]) for j in range(delta.shape[1])],
-                        axis=1)
-
-    nodes = np.arange(trajectory.t_grid.size, dtype=float)
-    return replace(trajectory, q_grid=trajectory.q_grid + at(nodes),
-                   q_mid=trajectory.q_mid + at(nodes[:-1] + 0.5))
+def _stages_between(jobs: list[dict], source: int, target: int) -> np.ndarray | None:
+    """The source stage of each of piece ``target``'s stages (``moved_start.stage_map``), or
+    ``None`` where piece ``source``'s solution cannot start it."""
+    return stage_map(jobs[source]["constant_speed_stages"], jobs[target]["constant_speed_stages"])
 
 
 def _run_chained(pool, parallel: int, robot: RobotModel, jobs: list[dict],
@@ -363,39 +362,37 @@ def _run_chained(pool, parallel: int, robot: RobotModel, jobs: list[dict],
                  failed: dict[int, PlanningError]
                  ) -> tuple[list[OptimalTrajectory | None], list[set]]:
     """The first round (module docstring, 1.): each piece started from its predecessor's
-    solution shifted onto its waypoints (``_predecessors``, ``_shifted``; at most
-    ``_WARM_MAX_ITERATIONS`` iterations, and where that fails once more from the guess), or
-    from the guess where it has none or its predecessor failed; up to ``parallel`` pieces at
-    a time in ``pool`` (``None``: in order in this process). Results in job order, a failed
-    piece's error in ``failed``, and each piece's starts so far (a set of ``_start_key``)."""
+    solution moved onto its waypoints (``_predecessors``, ``moved_start``; at most
+    ``_WARM_MAX_ITERATIONS`` iterations), or from the guess where it has none or its
+    predecessor failed; up to ``parallel``
+    pieces at a time in ``pool`` (``None``: in order in this process). A piece that fails is
+    not planned again in this round (its error in ``failed``; the caller plans it again with
+    v_d bounded), so a chain never waits for a piece planned twice. Results in job order, and
+    each piece's starts so far (a set of ``_start_key``)."""
     before = _predecessors(jobs)
-    after: dict[int, int] = {j: i for i, j in enumerate(before) if j is not None}
+    after: dict[int, list[int]] = {}  # the pieces that start from each piece
+    for i, j in enumerate(before):
+        if j is not None:
+            after.setdefault(j, []).append(i)
     results: list[OptimalTrajectory | None] = [None] * len(jobs)
-    ready = [i for i, j in enumerate(before) if j is None]
     running: dict = {}
     starts: list[set] = [set() for _ in jobs]
+    ready = [i for i, j in enumerate(before) if j is None]
 
     def job_of(i: int) -> dict:
         start = None if before[i] is None or results[before[i]] is None else before[i]
-        if (None,) in starts[i]:  # its start failed: from the guess
-            start = None
         starts[i].add(_start_key(start, results))
-        return _started_from(jobs[i], None if start is None else results[start])
+        if start is None:
+            return jobs[i]
+        return _started_from(jobs[i], results[start], _stages_between(jobs, start, i))
 
     def done(i: int, outcome) -> None:
-        warm = (None,) not in starts[i]
         results[i] = _run_one(i, outcome, progress, "free", failed)
-        if results[i] is None and warm:  # once more, from the guess
-            del failed[i]
-            starts[i].add((None,))
-            ready.insert(0, i)
-            return
         finished = sum(r is not None for r in results) + len(failed)
         if results[i] is not None and progress is not None:
             progress(f"{_progress_line(i, results[i], 'free')} [{finished}/{len(jobs)}]")
-        if i in after:
-            ready.append(after[i])
-            ready.sort()
+        ready.extend(after.get(i, ()))
+        ready.sort()
 
     try:
         while ready or running:
@@ -424,13 +421,12 @@ def _start_key(start: int | None, results: list[OptimalTrajectory | None]) -> tu
                                           results[start].duration_s)
 
 
-def _started_from(job: dict, start: OptimalTrajectory | None) -> dict:
-    """``job`` started from ``start`` (another piece's solution) shifted onto its waypoints,
-    at most ``_WARM_MAX_ITERATIONS`` IPOPT iterations, or from the guess (``None``)."""
-    if start is None:
-        return job
+def _started_from(job: dict, start: OptimalTrajectory, stages: np.ndarray) -> dict:
+    """``job`` started from ``start`` (another piece's solution, its stage ``stages[p]`` for
+    stage p) moved onto its waypoints (``moved_start.moved_onto``), at most
+    ``_WARM_MAX_ITERATIONS`` IPOPT iterations."""
     limit = min(job.get("max_iterations", _WARM_MAX_ITERATIONS), _WARM_MAX_ITERATIONS)
-    return {**job, "initial_trajectory": _shifted(start, job["waypoints_q"]),
+    return {**job, "initial_trajectory": moved_onto(start, stages, job["waypoints_q"]),
             "max_iterations": limit}
 
 
@@ -438,9 +434,9 @@ def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
                          final: list[OptimalTrajectory | None], starts: list[set],
                          progress: Callable[[str], None] | None) -> list[OptimalTrajectory]:
     """The piece that sets v_d planned again from the starts it has not had (the guess, and
-    the solutions of the pieces two before and after it with the same stages, shifted, as
-    they are now): IPOPT finds local optima, and which one depends on the start. The fastest
-    solution is kept (``final`` in place); repeated while that raises the slowest speed, at
+    the solutions of the pieces two before and after it moved onto it, as they are now):
+    IPOPT finds local optima, and which one depends on the start. The fastest solution is
+    kept (``final`` in place); repeated while that raises the slowest speed, at
     most ``_IMPROVE_ROUNDS`` times. Returns the extra solves."""
     extra: list[OptimalTrajectory] = []
     for _ in range(_IMPROVE_ROUNDS):
@@ -448,13 +444,14 @@ def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
         i = min(solved, key=lambda k: final[k].speed_mps)
         options = [s for s in (None, i - 2, i + 2) if (
             s is None or (0 <= s < len(jobs) and final[s] is not None
-                          and _same_stages(jobs, s, i)))
+                          and _stages_between(jobs, s, i) is not None))
             and _start_key(s, final) not in starts[i]]
         if not options:
             break
         starts[i].update(_start_key(s, final) for s in options)
-        outcomes = _run(pool, robot, [_started_from(jobs[i], None if s is None else final[s])
-                                      for s in options], [i] * len(options), progress,
+        outcomes = _run(pool, robot, [
+            jobs[i] if s is None else _started_from(jobs[i], final[s], _stages_between(jobs, s, i))
+            for s in options], [i] * len(options), progress,
                         "again from " + ", ".join("the guess" if s is None else f"piece {s}"
                                                   for s in options), {})
         tried = [t for t in outcomes if t is not None]

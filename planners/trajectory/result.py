@@ -45,6 +45,9 @@ class SolverWarmStart:
     last round held (see ``planners.trajectory.collocation``)."""
 
     constraint_multipliers: dict[str, np.ndarray]  # λ_g of each constraint group, by name
+    # each group's items' anchors (``nlp_blocks.ConstraintGroup.anchors``): the multipliers of
+    # an item go to the item of a later problem with the same anchor
+    constraint_anchors: dict[str, np.ndarray]
     bound_multipliers: np.ndarray  # λ_x, one per NLP variable
     speed_band_intervals: np.ndarray  # (K-1,) bool: speed band rows between the knots
     curvature_intervals: np.ndarray  # (K-1,) bool: path curvature rows
