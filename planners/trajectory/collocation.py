@@ -437,7 +437,7 @@ def plan_time_optimal(
         if warm is not None:  # from the previous solution (or initial_trajectory, slowed)
             solver_options.update(_WARM_START)  # and its multipliers
             start = {"x0": built.x0 if warm[0] is None else warm[0], "lam_x0": warm[2],
-                     "lam_g0": _multipliers_by_group(nlp, warm[1])}
+                     "lam_g0": _multipliers_by_group(nlp, warm[1], by_item=warm[0] is None)}
         reporter = None if progress is None else IpoptProgressCallback(
             layout.n_variables, int(nlp.lbg.size), solves + 1, t_start, progress)
         if reporter is not None:
@@ -895,19 +895,25 @@ def _multipliers_of_groups(nlp: BlockNlp, lam_g: np.ndarray
             {group.name: group.anchors for group in nlp.groups})
 
 
-def _multipliers_by_group(nlp: BlockNlp, previous: SolverWarmStart) -> np.ndarray:
-    """λ_g for ``nlp`` from a previous solve's multipliers, item by item: an item (a row set
-    of one grid point, interval or stage) gets the multipliers of the previous item with its
-    anchor, a new one (a curvature row added, a midpoint torque) starts at 0."""
+def _multipliers_by_group(nlp: BlockNlp, previous: SolverWarmStart, by_item: bool) -> np.ndarray:
+    """λ_g for ``nlp`` from a previous solve's multipliers. A group with the same items keeps
+    its values. Otherwise, ``by_item`` (a start from ``initial_trajectory``, which may be
+    another piece's solution moved onto these waypoints, ``moved_start``): each item (the
+    rows of one grid point, interval or stage) gets those of the previous item with its
+    anchor, a new one 0; else (this problem solved again with rows added: the curvature rows,
+    the midpoint torques) the group starts at 0, as the rows it grew by do."""
     lam = np.zeros(nlp.lbg.size)
     for group in nlp.groups:
         old = previous.constraint_multipliers.get(group.name)
         old_anchors = previous.constraint_anchors.get(group.name)
         if old is None or old_anchors is None:
             continue
-        found, at = match_anchors(old_anchors, group.anchors)
-        rows = lam[group.start:group.stop].reshape(group.anchors.size, group.rows_per_item)
-        rows[found] = old.reshape(old_anchors.size, group.rows_per_item)[at]
+        if np.array_equal(old_anchors, group.anchors):
+            lam[group.start:group.stop] = old
+        elif by_item:
+            found, at = match_anchors(old_anchors, group.anchors)
+            rows = lam[group.start:group.stop].reshape(group.anchors.size, group.rows_per_item)
+            rows[found] = old.reshape(old_anchors.size, group.rows_per_item)[at]
     return lam
 
 
