@@ -211,6 +211,13 @@ def test_the_multipliers_carried_give_the_plan_of_the_trajectory_alone(robot, pr
         failed = plan_time_optimal(robot, program.q, initial_trajectory=single,
                                    max_iterations=2, require_success=False, **options)
     assert failed.stats.solves == 2 and failed.stats.iterations == 4
+    # a program's chained piece: the failed solve is the result, its piece planned again
+    # another way
+    alone_failed = plan_time_optimal(robot, program.q, initial_trajectory=single,
+                                     max_iterations=2, require_success=False,
+                                     retry_without_multipliers=False, **options)
+    assert alone_failed.stats.solves == 1 and alone_failed.stats.iterations == 2
+    assert not alone_failed.stats.success
 
 
 def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, program, planned,

@@ -275,6 +275,7 @@ def plan_time_optimal(
     ipopt_options: dict | None = None,
     verbose: bool = False,
     require_success: bool = True,
+    retry_without_multipliers: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> OptimalTrajectory:
     """Minimum-time trajectory through ``waypoints_q`` (N+1, nq) [rad] at constant tool speed.
@@ -336,7 +337,11 @@ def plan_time_optimal(
             (far fewer iterations on a raster piece planned again at the program's v_d;
             measured: docs/planner.md, "Adopted");
             should that solve fail, it is solved again from the trajectory alone, with a
-            ``RuntimeWarning``.
+            ``RuntimeWarning`` (unless ``retry_without_multipliers`` is ``False``). Another
+            piece's solution moved onto these waypoints (``moved_start``) is such a start.
+        retry_without_multipliers: see ``initial_trajectory``; ``False``: a failed solve from
+            its multipliers is the result (a program's pieces plan such a piece again their
+            own way, ``planners.trajectory.pieces``).
         tool_curve: the waypoint curve the tool path is held to (path tolerance, eq. 7's l_p,
             the curvature bound): a cubic spline with one piece per stage through the
             waypoints' TCP positions, e.g. the pieces of a longer program's curve; ``None``:
@@ -352,7 +357,8 @@ def plan_time_optimal(
         PlanningError: bad input (naming the cause) or a failed solve (naming the IPOPT status
             and the most violated constraint group).
     """
-    for name, flag in (("stage_length", stage_length), ("speed_band_edges", speed_band_edges)):
+    for name, flag in (("stage_length", stage_length), ("speed_band_edges", speed_band_edges),
+                       ("retry_without_multipliers", retry_without_multipliers)):
         if not isinstance(flag, (bool, np.bool_)):
             raise PlanningError(f"{name} must be True or False, got {flag!r}")
     if curvature_bound is not None and not isinstance(curvature_bound, CurvatureBound):
@@ -456,7 +462,7 @@ def plan_time_optimal(
         success = status in _SUCCESS
         iterations, solves = iterations + int(st["iter_count"]), solves + 1
         x, g = np.asarray(sol["x"]).ravel(), np.asarray(sol["g"]).ravel()
-        if not success and warm is not None and warm[0] is None:
+        if not success and warm is not None and warm[0] is None and retry_without_multipliers:
             warnings.warn(f"plan_time_optimal: the solve from initial_trajectory's multipliers "
                           f"ended with IPOPT status {status}; solving again from the "
                           f"trajectory alone", RuntimeWarning, stacklevel=2)

@@ -424,10 +424,11 @@ def _start_key(start: int | None, results: list[OptimalTrajectory | None]) -> tu
 def _started_from(job: dict, start: OptimalTrajectory, stages: np.ndarray) -> dict:
     """``job`` started from ``start`` (another piece's solution, its stage ``stages[p]`` for
     stage p) moved onto its waypoints (``moved_start.moved_onto``), at most
-    ``_WARM_MAX_ITERATIONS`` IPOPT iterations."""
+    ``_WARM_MAX_ITERATIONS`` IPOPT iterations; a failed solve is not repeated without the
+    multipliers (the piece is planned again bounded, module docstring)."""
     limit = min(job.get("max_iterations", _WARM_MAX_ITERATIONS), _WARM_MAX_ITERATIONS)
     return {**job, "initial_trajectory": moved_onto(start, stages, job["waypoints_q"]),
-            "max_iterations": limit}
+            "max_iterations": limit, "retry_without_multipliers": False}
 
 
 def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
