@@ -105,7 +105,7 @@ def test_the_result_check_sees_a_wrong_figure():
     text = README.read_text()
     assert "0.2508 m/s" in text.split("## Current results", 1)[1]
     assert _unquoted_figures(text.replace("0.2508 m/s", "0.2608 m/s"))
-    assert "in 65.3 s" in text
-    assert _unquoted_figures(text.replace("in 65.3 s", "in 65.9 s"))
+    assert "in 64.8 s" in text
+    assert _unquoted_figures(text.replace("in 64.8 s", "in 65.9 s"))
     unlinked = re.sub(r" \(\[docs/planner\.md\]\(docs/planner\.md\)\)", "", text, count=1)
     assert any("no link" in w for w in _unquoted_figures(unlinked))
