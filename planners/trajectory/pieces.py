@@ -22,7 +22,8 @@ every piece), the pieces are coupled only through v_d:
    for it, with v_d bounded by the slowest speed of the others, from the guess slowed to it
    (IPOPT from the plain guess ended in "Restoration_Failed" on the first piece of the
    cylinder's raster at a 60 mm margin, and solved so); the piece after it in its chain
-   starts from the guess. Measured: docs/planner.md, "Chained pieces and slowed pieces";
+   starts from the guess. Measured: docs/planner.md, "Chained pieces and slowed pieces" and
+   "Moved starts across pass lengths";
 2. v_d = min_c v_c, and each piece planned faster is slowed down uniformly to it
    (``_slowed``: t / r, q̇ × r, q̈ × r², r = v_d / v_c): the speed equality holds at v_d, the
    free stages stay ≤ v_d, the path (tube, curvature, eq. 7's l_p = v_d n_p Δt_p) is the
