@@ -365,11 +365,11 @@ def _run_chained(pool, parallel: int, robot: RobotModel, jobs: list[dict],
     """The first round (module docstring, 1.): each piece started from its predecessor's
     solution moved onto its waypoints (``_predecessors``, ``moved_start``; at most
     ``_WARM_MAX_ITERATIONS`` iterations), or from the guess where it has none or its
-    predecessor failed; up to ``parallel``
-    pieces at a time in ``pool`` (``None``: in order in this process). A piece that fails is
-    not planned again in this round (its error in ``failed``; the caller plans it again with
-    v_d bounded), so a chain never waits for a piece planned twice. Results in job order, and
-    each piece's starts so far (a set of ``_start_key``)."""
+    predecessor failed; up to ``parallel`` pieces at a time in ``pool`` (``None``: in order in
+    this process). A piece that fails is not planned again in this round (its error in
+    ``failed``; the caller plans it again with v_d bounded), so a chain never waits for a
+    piece planned twice. Results in job order, and each piece's starts so far (a set of
+    ``_start_key``)."""
     before = _predecessors(jobs)
     after: dict[int, list[int]] = {}  # the pieces that start from each piece
     for i, j in enumerate(before):
@@ -438,8 +438,8 @@ def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
     """The piece that sets v_d planned again from the starts it has not had (the guess, and
     the solutions of the pieces two before and after it moved onto it, as they are now):
     IPOPT finds local optima, and which one depends on the start. The fastest solution is
-    kept (``final`` in place); repeated while that raises the slowest speed, at
-    most ``_IMPROVE_ROUNDS`` times. Returns the extra solves."""
+    kept (``final`` in place); repeated while that raises the slowest speed, at most
+    ``_IMPROVE_ROUNDS`` times. Returns the extra solves."""
     extra: list[OptimalTrajectory] = []
     for _ in range(_IMPROVE_ROUNDS):
         solved = [i for i, t in enumerate(final) if t is not None]
@@ -451,11 +451,12 @@ def _improve_the_slowest(pool, robot: RobotModel, jobs: list[dict],
         if not options:
             break
         starts[i].update(_start_key(s, final) for s in options)
-        outcomes = _run(pool, robot, [
-            jobs[i] if s is None else _started_from(jobs[i], final[s], _stages_between(jobs, s, i))
-            for s in options], [i] * len(options), progress,
-                        "again from " + ", ".join("the guess" if s is None else f"piece {s}"
-                                                  for s in options), {})
+        tries = [jobs[i] if s is None
+                 else _started_from(jobs[i], final[s], _stages_between(jobs, s, i))
+                 for s in options]
+        label = "again from " + ", ".join("the guess" if s is None else f"piece {s}"
+                                          for s in options)
+        outcomes = _run(pool, robot, tries, [i] * len(options), progress, label, {})
         tried = [t for t in outcomes if t is not None]
         extra += tried
         best = max(tried, key=lambda t: t.speed_mps, default=None)
