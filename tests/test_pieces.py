@@ -264,6 +264,12 @@ def test_a_piece_that_fails_is_planned_again_bounded_by_the_others(robot, progra
                                intervals_per_stage=N_INTERVALS, between_knots=False)
 
 
+def _piece_of(job: dict, program, bounds: np.ndarray) -> int:
+    """The piece of ``program`` (split at ``bounds``) whose waypoints ``job`` plans."""
+    return next(i for i in range(bounds.size - 1) if np.array_equal(
+        job["waypoints_q"], program.q[bounds[i]:bounds[i + 1] + 1]))
+
+
 @pytest.fixture(scope="module")
 def five_pieces(robot):
     """Five passes of 12 stages, turns of 4: pieces 1, 2, 3 have the same stages."""
@@ -301,8 +307,7 @@ def test_pieces_start_from_the_pass_before_in_the_same_direction(robot, five_pie
     b = pieces.bounds
 
     def piece_of(job) -> int:
-        return next(i for i in range(5) if np.array_equal(job["waypoints_q"],
-                                                          program.q[b[i]:b[i + 1] + 1]))
+        return _piece_of(job, program, b)
 
     first = {piece_of(job): (job, result) for job, result in calls[:5]}
     assert sorted(first) == [0, 1, 2, 3, 4]  # one solve per piece
@@ -358,8 +363,7 @@ def test_a_piece_whose_start_fails_is_planned_again_bounded(robot, five_pieces, 
                                     intervals_per_stage=N_INTERVALS, between_knots=False,
                                     progress=lines.append)
     def piece_of(job) -> int:
-        return next(i for i in range(5) if np.array_equal(job["waypoints_q"],
-                                                          program.q[b[i]:b[i + 1] + 1]))
+        return _piece_of(job, program, b)
 
     tries = [k for k, job in enumerate(calls) if piece_of(job) == 3]
     assert len(tries) == 2
